@@ -1,0 +1,1 @@
+"""The simxr command line, graph launch descriptions and example configurations."""

@@ -1,0 +1,1 @@
+"""Pure computation: numpy/torch/mujoco, never rclpy."""

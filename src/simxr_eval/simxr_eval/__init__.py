@@ -1,0 +1,1 @@
+"""Evaluation of the avatar with the SimXR paper metrics."""

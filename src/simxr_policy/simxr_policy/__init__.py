@@ -1,0 +1,1 @@
+"""The motion imitator (teacher) and the SimXR policy (student), training and inference."""

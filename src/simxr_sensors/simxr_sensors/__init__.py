@@ -1,0 +1,1 @@
+"""Headset ingestion, calibration, bag playback and recording."""

@@ -1,0 +1,33 @@
+"""Exceptions of simxr_sensors: each message says what failed and how to fix it."""
+
+
+class SensorsError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class BagError(SensorsError):
+    """A bag could not be played, recorded, inspected or repaired."""
+
+
+class BagConfigError(BagError, ValueError):
+    """A player or recorder setting is out of range or malformed."""
+
+
+class BagNotFoundError(BagError, FileNotFoundError):
+    """The bag path does not exist or holds no bag."""
+
+
+class BagCorruptError(BagError):
+    """The bag exists but cannot be read (truncated, missing metadata, bad storage)."""
+
+
+class BagTopicError(BagError, KeyError):
+    """A requested topic is not in the bag, or no topic is left to play or record."""
+
+    def __str__(self) -> str:
+        """Show the message itself, not KeyError's quoted repr of it."""
+        return str(self.args[0]) if self.args else ''
+
+
+class MessageTypeError(BagError):
+    """A message type cannot be imported, found or registered."""

@@ -1,0 +1,1 @@
+"""The MuJoCo SMPL humanoid, the motion library and the simulation node."""

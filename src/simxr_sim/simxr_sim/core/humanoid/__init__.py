@@ -1,0 +1,1 @@
+"""The SMPL-structured MuJoCo humanoid: constants, model builder and named accessors."""

@@ -1,0 +1,21 @@
+"""Exceptions of the simxr_sim package; each message says what failed and how to fix it."""
+
+
+class SimError(Exception):
+    """Base class of every error raised on purpose by simxr_sim."""
+
+
+class ConfigError(SimError, ValueError):
+    """A configuration value is out of range or inconsistent with another one."""
+
+
+class ResetError(SimError, ValueError):
+    """A reset pose or velocity has the wrong shape or non-finite values."""
+
+
+class TargetError(SimError, ValueError):
+    """PD targets have the wrong shape."""
+
+
+class DivergenceError(SimError, RuntimeError):
+    """The simulation diverged and the caller asked for an exception instead of a flag."""
