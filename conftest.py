@@ -1,4 +1,5 @@
-"""Pytest fixtures shared by every test: private ROS domains, contexts, executors, processes.
+"""
+Pytest fixtures shared by every test: private ROS domains, contexts, executors, processes.
 
 Every graph test gets its own ROS domain (``ROS_DOMAIN_ID``) with discovery limited to this
 machine, its own rclpy context, and nodes that are always destroyed, so tests neither see

@@ -1,4 +1,5 @@
-"""Repair the stale include paths in the ROS 2 wheels' exported CMake files.
+"""
+Repair the stale include paths in the ROS 2 wheels' exported CMake files.
 
 The ros-jazzy-* wheels were built in a manylinux container; their CMake exports name that
 container's Python and numpy include folders (``/opt/python/cp311-cp311/...``), so configuring

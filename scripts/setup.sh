@@ -53,17 +53,30 @@ ensure_venv() {
   "$py" -m venv "$VENV"
 }
 
+index_url() {
+  if [ -n "${PIP_INDEX_URL:-}" ]; then echo "$PIP_INDEX_URL"; return; fi
+  "$VENV/bin/python" -m pip config get global.index-url 2>/dev/null ||
+    echo https://pypi.org/simple
+}
+
+registry_reachable() {
+  # pip reports an unreachable index only as "no matching distribution": ask it directly.
+  "$VENV/bin/python" - "$(index_url)" <<'PY' >/dev/null 2>&1
+import sys, urllib.request
+urllib.request.urlopen(sys.argv[1].rstrip('/') + '/pip/', timeout=15).read(1)
+PY
+}
+
 pip_install() {
   local log; log="$(mktemp)"
   if ! "$VENV/bin/python" -m pip install --disable-pip-version-check --progress-bar off \
       -r "$ROOT/requirements.txt" -c "$ROOT/constraints.txt" >"$log" 2>&1; then
     tail -n 20 "$log" >&2
-    if grep -qiE 'Failed to establish|Temporary failure in name resolution|Network is \
-unreachable|ConnectionError|Read timed out|No matching distribution found' "$log"; then
+    if ! registry_reachable; then
       rm -f "$log"
-      die "pip could not fetch the pinned packages from the package registry (PyPI). Check \
-the network or proxy (pip honours PIP_INDEX_URL, HTTPS_PROXY), then rerun: what is installed \
-stays, and only the missing packages are fetched."
+      die "pip could not fetch the pinned packages: the package registry ($(index_url)) \
+does not answer. Check the network or proxy (pip honours PIP_INDEX_URL and HTTPS_PROXY), then \
+rerun: what is installed stays, and only the missing packages are fetched."
     fi
     rm -f "$log"
     die "pip install failed (see above). Rerun after fixing it; the venv is kept."

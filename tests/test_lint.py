@@ -1,4 +1,5 @@
-"""ament's flake8 and pep257 checks over the code outside the packages (tests, scripts, bench).
+"""
+ament's flake8 and pep257 checks over the code outside the packages (tests, scripts, bench).
 
 Each package under src/ runs the same checks over itself in its own test/ folder.
 """

@@ -12,6 +12,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -22,7 +23,10 @@ setup(
     entry_points={
         'console_scripts': [
             'simxr = simxr_bringup.cli:main',
-            'tf_demo = simxr_bringup.nodes.tf_demo:main',
+        ],
+        'simxr.commands': [
+            'launch = simxr_bringup.cli_launch:register',
+            'demo = simxr_bringup.cli_demo:register',
         ],
     },
 )

@@ -21,7 +21,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'bag_player = simxr_sensors.nodes.bag_player:main',
+            'bag_recorder = simxr_sensors.nodes.bag_recorder:main',
         ],
     },
 )

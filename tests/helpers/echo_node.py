@@ -1,4 +1,5 @@
-"""A node that answers each simxr_msgs/PDTarget on 'ping' with a copy on 'pong', tick + 1.
+"""
+A node that answers each simxr_msgs/PDTarget on 'ping' with a copy on 'pong', tick + 1.
 
 Run as its own process by tests/test_interfaces.py, to round-trip a custom message between
 two processes.

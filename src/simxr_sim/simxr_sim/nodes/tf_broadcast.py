@@ -1,4 +1,5 @@
-"""Transform broadcasters for /tf and /tf_static (tf2_ros is not on PyPI).
+"""
+Transform broadcasters for /tf and /tf_static (tf2_ros is not on PyPI).
 
 They publish ``tf2_msgs/msg/TFMessage`` with the QoS that tf2_ros uses, so that any stock
 tf2 listener (rviz2, tf2_echo) receives them: /tf keeps the last 100 messages, reliable and

@@ -34,7 +34,8 @@ def _check_regex(name: str, pattern: str) -> None:
 
 @dataclass(frozen=True)
 class PlayerConfig:
-    """How a bag is played back.
+    """
+    How a bag is played back.
 
     Times are seconds. Negative `playback_duration` / `playback_until_sec` mean "no limit".
     """

@@ -1,4 +1,5 @@
-"""QoS profiles as bags record them, and the choice of QoS to offer or request.
+"""
+QoS profiles as bags record them, and the choice of QoS to offer or request.
 
 `QosSpec` is a ROS-free copy of the parts of a QoS profile that bags store. The rules for
 choosing a profile follow rosbag2: the player offers the recorded profile when all recorded
@@ -80,7 +81,7 @@ def to_rosbags(spec: QosSpec) -> Qos:
 
 
 def adapt_offer(recorded: Sequence[QosSpec]) -> QosSpec:
-    """QoS the player offers for a topic recorded with these publisher profiles."""
+    """Return the QoS the player offers for a topic recorded with these publisher profiles."""
     if not recorded:
         return QosSpec()
     first = recorded[0]
@@ -97,7 +98,7 @@ def adapt_offer(recorded: Sequence[QosSpec]) -> QosSpec:
 
 
 def adapt_request(offered: Sequence[QosSpec]) -> QosSpec:
-    """QoS the recorder requests so that it matches every offering publisher."""
+    """Return the QoS the recorder requests so that it matches every offering publisher."""
     if not offered:
         return QosSpec()
     reliable = all(q.reliability == 'reliable' for q in offered)

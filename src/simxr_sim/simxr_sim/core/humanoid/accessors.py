@@ -1,4 +1,5 @@
-"""Named access to the humanoid's MuJoCo state: the only place that knows ids and addresses.
+"""
+Named access to the humanoid's MuJoCo state: the only place that knows ids and addresses.
 
 MuJoCo numbers bodies and joints depth-first, SMPL breadth-first, so every array here is
 permuted into SMPL order (``smpl.BODY_NAMES``, ``smpl.HINGE_NAMES``) by maps resolved once
@@ -26,9 +27,12 @@ from simxr_sim.core.humanoid.model import FLOOR_NAME
 
 @dataclass(frozen=True)
 class HumanoidStateArrays:
-    """A snapshot of the humanoid in SMPL order (copies, safe to keep).
+    """
+    A snapshot of the humanoid in SMPL order (copies, safe to keep).
 
-    Attributes:
+    ``BatchPhysics`` returns the same class with a leading (N,) axis on every field.
+
+    Fields:
         time: simulation time (s).
         body_pos: (24, 3) body origins in the world (m).
         body_quat: (24, 4) body orientations, wxyz.
@@ -52,17 +56,24 @@ class HumanoidStateArrays:
     @property
     def root_pos(self) -> np.ndarray:
         """Pelvis position (3,) in m."""
-        return self.body_pos[0]
+        return self.body_pos[..., 0, :]
 
     @property
     def root_quat(self) -> np.ndarray:
         """Pelvis orientation (4,), wxyz."""
-        return self.body_quat[0]
+        return self.body_quat[..., 0, :]
 
     @property
     def head_pos(self) -> np.ndarray:
         """Head origin (3,) in m."""
-        return self.body_pos[smpl.body_index(smpl.HEAD_BODY)]
+        return self.body_pos[..., smpl.body_index(smpl.HEAD_BODY), :]
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a x b for (n, 3) arrays (np.cross is several times slower at this size)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
 
 
 class HumanoidAccessor:
@@ -101,7 +112,8 @@ class HumanoidAccessor:
         return self.data.xmat[self.body_ids].reshape(-1, 3, 3).copy()
 
     def body_velocities(self) -> tuple[np.ndarray, np.ndarray]:
-        """World-frame (linear (24, 3) at the origins, angular (24, 3)) velocities.
+        """
+        World-frame (linear (24, 3) at the origins, angular (24, 3)) velocities.
 
         ``cvel`` holds [angular, linear] with the linear part taken at the subtree centre of
         mass of each body's root; shifting it to the origin p gives v + w x (p - c). Same
@@ -110,7 +122,7 @@ class HumanoidAccessor:
         cvel = self.data.cvel[self.body_ids]
         ang, lin = cvel[:, :3], cvel[:, 3:]
         offset = self.data.xpos[self.body_ids] - self.data.subtree_com[self._com_ids]
-        return lin + np.cross(ang, offset), ang.copy()
+        return lin + _cross(ang, offset), ang.copy()
 
     def joint_pos(self) -> np.ndarray:
         """Hinge angles (69,) in HINGE_NAMES order (rad)."""
@@ -168,7 +180,8 @@ class HumanoidAccessor:
 
     def set_velocity(self, root_lin_vel: np.ndarray, root_ang_vel: np.ndarray,
                      joint_vel: np.ndarray) -> None:
-        """Write root linear and angular velocity (world axes) and hinge velocities.
+        """
+        Write root linear and angular velocity (world axes) and hinge velocities.
 
         Call after ``set_pose``: the world-to-body rotation is taken from the root's qpos.
         """

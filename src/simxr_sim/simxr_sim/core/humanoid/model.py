@@ -1,4 +1,5 @@
-"""Build the SMPL humanoid as a MuJoCo model in code (``mujoco.MjSpec``, no files).
+"""
+Build the SMPL humanoid as a MuJoCo model in code (``mujoco.MjSpec``, no files).
 
 PD control choice: MuJoCo *position actuators* (``kp``, ``kv``) clamped by ``forcerange`` to
 the torque limits, integrated with ``implicitfast``. PHC (Isaac Gym) and SMPLSim instead
@@ -35,9 +36,10 @@ FRONT_CAMERA = 'front'
 
 @dataclass(frozen=True)
 class HumanoidConfig:
-    """Settings of the humanoid model and its integration.
+    """
+    Settings of the humanoid model and its integration.
 
-    Attributes:
+    Fields:
         height_scale: uniform skeleton scale; 1.0 is the neutral mean shape (crown about
             1.61 m). Masses scale with volume (scale^3); gains are not scaled.
         physics_dt: physics step (s); 1/control_rate_hz must be a whole number of steps.
@@ -102,7 +104,8 @@ def _check_range(name: str, value: float, low: float, high: float) -> None:
 
 
 def fingerprint(config: HumanoidConfig) -> str:
-    """Return a 16-hex-digit hash of the config, the model tables and the MuJoCo version.
+    """
+    Return a 16-hex-digit hash of the config, the model tables and the MuJoCo version.
 
     Store it with checkpoints and compare on load: a different value means the policy was
     trained on other dynamics.

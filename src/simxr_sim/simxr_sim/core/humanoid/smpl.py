@@ -1,4 +1,5 @@
-"""Constants of the SMPL-structured humanoid at the neutral (mean) shape.
+"""
+Constants of the SMPL-structured humanoid at the neutral (mean) shape.
 
 Figures are the public ones of PHC's ``smpl_humanoid.xml`` and SMPLSim, re-expressed in
 REP-103 axes (Z up, X forward, Y left). The source is Y-up with x = the subject's left and

@@ -5,8 +5,8 @@ from pathlib import Path
 from typing import Dict, Iterable, Iterator, List, Optional, Sequence, Tuple
 
 from rosbags.interfaces import Connection, MessageDefinitionFormat, Nodetype
-from rosbags.typesys import get_types_from_idl, get_types_from_msg, Stores, get_typestore
-from rosbags.typesys import TypesysError
+from rosbags.typesys import (get_types_from_idl, get_types_from_msg, get_typestore, Stores,
+                             TypesysError)
 from rosbags.typesys.store import Typestore
 
 from simxr_sensors.errors import MessageTypeError
@@ -18,7 +18,8 @@ def jazzy_typestore() -> Typestore:
 
 
 def register_definition(store: Typestore, msgtype: str, fmt: str, text: str) -> None:
-    """Register `msgtype` (and the types its definition embeds) from definition text.
+    """
+    Register `msgtype` (and the types its definition embeds) from definition text.
 
     `fmt` is 'ros2msg' (the concatenated .msg text bags store) or 'ros2idl'.
     """

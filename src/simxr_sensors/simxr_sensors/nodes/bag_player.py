@@ -1,0 +1,368 @@
+"""
+Bag player node: republishes a rosbag2 bag like `ros2 bag play` (engine in core/bag).
+
+Topics: every played topic (remapped) with its recorded QoS, as raw CDR; `/clock`
+(rosgraph_msgs/Clock, best effort, depth 1) at `clock` Hz when > 0; `~/loop`
+(std_msgs/Header) on each time jump: stamp = the new bag time, frame_id = 'loop' when the bag
+starts over (/clock then goes backwards) or 'seek' after a seek. Consumers reset on it.
+
+Services (std_srvs/Trigger): `~/pause`, `~/resume`, `~/toggle_paused`, `~/is_paused`
+(message 'paused' or 'playing'), `~/play_next` (one message while paused). With simxr_msgs:
+`~/set_paused` (SetPaused; std_srvs/SetBool without it), `~/set_rate` (SetRate), `~/seek`
+(Seek). The `rate` parameter can also be set at runtime.
+
+Lockstep (`lockstep: true`): timing is ignored; each message on `lockstep_ack_topic` (any
+type, `lockstep_ack_type`) or each `~/play_next` call grants one credit; a credit releases one
+message, or with `lockstep_pace_topic` every message up to and including the next one on that
+topic (one credit per frame). The consumer acks once when it is ready, then once per frame.
+"""
+
+import importlib
+import sys
+import threading
+from typing import Any, Dict, List, Optional, Sequence
+
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import SetParametersResult
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                       ReliabilityPolicy)
+from rosgraph_msgs.msg import Clock
+from simxr_sensors.core.bag import (adapt_offer, BagSource, parse_remaps, PlaybackEngine,
+                                    PlayerConfig, QosSpec)
+from simxr_sensors.errors import BagConfigError, BagError, MessageTypeError
+from std_msgs.msg import Header
+from std_srvs.srv import SetBool, Trigger
+
+#: Durations at or above this many ns are infinite in ROS (2**63-1 or 2**31-1 s).
+_INFINITE_NS = 2 ** 62
+_NANO = 1_000_000_000
+
+# name: (default, description); STRING_ARRAY parameters have no default value.
+PLAYER_PARAMETERS: Dict[str, Any] = {
+    'uri': ('', 'bag directory or .mcap/.db3 file'),
+    'rate': (1.0, 'rate factor on recorded timing (settable at runtime)'),
+    'start_offset': (0.0, 's of bag time skipped at the start'),
+    'playback_duration': (-1.0, 's of bag time played from the start point; < 0: all'),
+    'playback_until_sec': (-1.0, 'stop at this bag time (s since epoch); < 0: no limit'),
+    'loop': (False, 'start over at the end'),
+    'topics': (Parameter.Type.STRING_ARRAY, 'topics to play; empty: all'),
+    'regex': ('', 'play only topics matching this regex'),
+    'exclude_regex': ('', 'do not play topics matching this regex'),
+    'exclude_topics': (Parameter.Type.STRING_ARRAY, 'topics not to play'),
+    'remap': (Parameter.Type.STRING_ARRAY, 'old_topic:=new_topic rules'),
+    'clock': (0.0, '/clock frequency in Hz; 0: no /clock'),
+    'start_paused': (False, 'start paused'),
+    'read_ahead_queue_size': (1000, 'messages read ahead'),
+    'delay': (0.0, 'wall s to wait before playing'),
+    'lockstep': (False, 'publish on consumer credits instead of recorded timing'),
+    'lockstep_ack_topic': ('~/ack', 'topic whose messages grant lockstep credits'),
+    'lockstep_ack_type': ('std_msgs/msg/Empty', 'message type of the ack topic'),
+    'lockstep_pace_topic': ('', 'recorded topic ending one credit; empty: one per message'),
+    'wait_for_acked_timeout': (1.0, 'wall s to wait at the end for reliable subscribers'),
+}
+
+
+def import_message_class(msgtype: str) -> Any:
+    """Return the rclpy message class for 'pkg/msg/Name' by importing `pkg.msg`."""
+    parts = msgtype.split('/')
+    if len(parts) != 3:
+        raise MessageTypeError(f'{msgtype!r} is not a message type name (pkg/msg/Name)')
+    try:
+        return getattr(importlib.import_module(f'{parts[0]}.{parts[1]}'), parts[2])
+    except (ImportError, AttributeError) as exc:
+        raise MessageTypeError(
+            f'cannot import message type {msgtype} ({exc}): build the package {parts[0]} '
+            'and source its install/setup.bash, or leave the topic out') from None
+
+
+def _policy(enum: Any, name: str, default: Any) -> Any:
+    return getattr(enum, name.upper(), default)
+
+
+def qos_to_rclpy(spec: QosSpec) -> QoSProfile:
+    """Build the rclpy profile of a QosSpec (0 durations stay at the rmw default)."""
+    profile = QoSProfile(
+        history=_policy(HistoryPolicy, spec.history, HistoryPolicy.KEEP_LAST),
+        depth=max(spec.depth, 1),
+        reliability=_policy(ReliabilityPolicy, spec.reliability, ReliabilityPolicy.RELIABLE),
+        durability=_policy(DurabilityPolicy, spec.durability, DurabilityPolicy.VOLATILE),
+        liveliness=_policy(LivelinessPolicy, spec.liveliness, LivelinessPolicy.AUTOMATIC))
+    if spec.deadline_ns:
+        profile.deadline = Duration(nanoseconds=spec.deadline_ns)
+    if spec.lifespan_ns:
+        profile.lifespan = Duration(nanoseconds=spec.lifespan_ns)
+    if spec.liveliness_lease_ns:
+        profile.liveliness_lease_duration = Duration(nanoseconds=spec.liveliness_lease_ns)
+    return profile
+
+
+def _finite_ns(duration: Any) -> int:
+    value = int(getattr(duration, 'nanoseconds', 0))
+    return 0 if value <= 0 or value >= _INFINITE_NS else value
+
+
+def qos_from_rclpy(profile: QoSProfile) -> QosSpec:
+    """Copy an rclpy profile (e.g. a publisher's, from the graph) into a QosSpec."""
+    def name(policy: Any, default: str) -> str:
+        value = getattr(policy, 'name', '').lower()
+        return default if value in ('', 'unknown', 'system_default') else value
+    return QosSpec(
+        reliability=name(profile.reliability, 'reliable'),
+        durability=name(profile.durability, 'volatile'),
+        history=name(profile.history, 'keep_last'),
+        depth=int(profile.depth),
+        deadline_ns=_finite_ns(profile.deadline),
+        lifespan_ns=_finite_ns(profile.lifespan),
+        liveliness=name(profile.liveliness, 'automatic'),
+        liveliness_lease_ns=_finite_ns(profile.liveliness_lease_duration))
+
+
+def stamp_msg(stamp_ns: int) -> Time:
+    """Return a builtin_interfaces/Time for a time in ns."""
+    return Time(sec=stamp_ns // _NANO, nanosec=stamp_ns % _NANO)
+
+
+def stamp_ns(stamp: Any) -> int:
+    """Return ns of a builtin_interfaces/Time."""
+    return int(stamp.sec) * _NANO + int(stamp.nanosec)
+
+
+def _optional_srv(name: str) -> Optional[Any]:
+    try:
+        return getattr(importlib.import_module('simxr_msgs.srv'), name)
+    except (ImportError, AttributeError):
+        return None
+
+
+class BagPlayerNode(Node):
+    """Plays one bag; playback starts in a thread as soon as the node is built."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        """Declare parameters, open the bag, create publishers/services, start playing."""
+        super().__init__(kwargs.pop('node_name', 'bag_player'), **kwargs)
+        self.error: Optional[BaseException] = None
+        self._source: Optional[BagSource] = None
+        try:
+            self.config = self._read_config()
+            self._source = BagSource(self.config.uri)
+            self._setup()
+        except BaseException:
+            if self._source is not None:
+                self._source.close()
+            Node.destroy_node(self)
+            raise
+        self._thread = threading.Thread(target=self._run, name='bag-player', daemon=True)
+        self._thread.start()
+
+    # ---- set-up --------------------------------------------------------------------------
+    def _read_config(self) -> PlayerConfig:
+        values = {}
+        for name, (default, description) in PLAYER_PARAMETERS.items():
+            values[name] = self.declare_parameter(name, default).value
+        return PlayerConfig(
+            uri=values['uri'], rate=float(values['rate']),
+            start_offset=float(values['start_offset']),
+            playback_duration=float(values['playback_duration']),
+            playback_until_sec=float(values['playback_until_sec']), loop=values['loop'],
+            topics=tuple(values['topics'] or ()), regex=values['regex'],
+            exclude_regex=values['exclude_regex'],
+            exclude_topics=tuple(values['exclude_topics'] or ()),
+            remap=parse_remaps(values['remap'] or ()), clock_hz=float(values['clock']),
+            start_paused=values['start_paused'],
+            read_ahead_queue_size=int(values['read_ahead_queue_size']),
+            delay=float(values['delay']), lockstep=values['lockstep'],
+            lockstep_ack_topic=values['lockstep_ack_topic'],
+            lockstep_ack_type=values['lockstep_ack_type'],
+            lockstep_pace_topic=values['lockstep_pace_topic'],
+            wait_for_acked_timeout=float(values['wait_for_acked_timeout']))
+
+    def _setup(self) -> None:
+        cfg = self.config
+        chosen, missing = self._source.select(cfg.topics, cfg.regex, cfg.exclude_regex,
+                                              cfg.exclude_topics)
+        for topic in missing:
+            self.get_logger().warning(f'topic {topic} is not in the bag; ignoring it')
+        remap = dict(cfg.remap)
+        meta = self._source.topics
+        self._pubs: Dict[str, Any] = {}
+        for topic in chosen:
+            try:
+                msg_class = import_message_class(meta[topic].msgtype)
+            except MessageTypeError as exc:
+                self.get_logger().warning(f'ignoring topic {topic}: {exc}')
+                continue
+            qos = qos_to_rclpy(adapt_offer(meta[topic].qos))
+            self._pubs[topic] = self.create_publisher(msg_class, remap.get(topic, topic), qos)
+        if not self._pubs:
+            raise MessageTypeError(f'no topic of {cfg.uri} can be played: none of the message '
+                                   'types of the selected topics is importable')
+        self.topics: List[str] = [t for t in chosen if t in self._pubs]
+        self.engine = PlaybackEngine(self._source, self.topics, cfg, self._publish,
+                                     self._on_jump)
+        self._loop_pub = self.create_publisher(Header, '~/loop', 10)
+        self._clock_pub = None
+        if cfg.clock_hz > 0.0:
+            self._clock_pub = self.create_publisher(
+                Clock, '/clock', QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+            self.create_timer(1.0 / cfg.clock_hz, self._publish_clock)
+        if cfg.lockstep:
+            self.create_subscription(import_message_class(cfg.lockstep_ack_type),
+                                     cfg.lockstep_ack_topic, lambda _: self.engine.ack(), 10,
+                                     raw=True)
+        self._create_services()
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self.done = self.engine.finished
+
+    def _create_services(self) -> None:
+        for name, handler in (('pause', self.handle_pause), ('resume', self.handle_resume),
+                              ('toggle_paused', self.handle_toggle_paused),
+                              ('is_paused', self.handle_is_paused),
+                              ('play_next', self.handle_play_next)):
+            self.create_service(Trigger, f'~/{name}', handler)
+        set_paused = _optional_srv('SetPaused')
+        self.create_service(set_paused or SetBool, '~/set_paused', self.handle_set_paused)
+        for name, handler in (('SetRate', self.handle_set_rate), ('Seek', self.handle_seek)):
+            srv = _optional_srv(name)
+            if srv is None:
+                self.get_logger().warning(
+                    f'simxr_msgs/srv/{name} is not importable: no ~/{name.lower()} service '
+                    '(source the workspace that builds simxr_msgs)')
+            else:
+                self.create_service(srv, '~/' + ('set_rate' if name == 'SetRate' else 'seek'),
+                                    handler)
+
+    # ---- playback thread callbacks -------------------------------------------------------
+    def _run(self) -> None:
+        try:
+            self.engine.run()
+        except BagError as exc:
+            self.error = exc
+            self.get_logger().error(str(exc))
+
+    def _publish(self, topic: str, data: bytes, stamp: int) -> None:
+        self._pubs[topic].publish(data)
+
+    def _publish_clock(self) -> None:
+        if self._clock_pub is not None:
+            self._clock_pub.publish(Clock(clock=stamp_msg(self.engine.clock_ns())))
+
+    def _on_jump(self, stamp: int, why: str) -> None:
+        self._loop_pub.publish(Header(stamp=stamp_msg(stamp), frame_id=why))
+        self._publish_clock()
+
+    # ---- services ------------------------------------------------------------------------
+    def handle_pause(self, request: Any, response: Any) -> Any:
+        """Pause playback."""
+        self.engine.pause()
+        response.success, response.message = True, 'paused'
+        return response
+
+    def handle_resume(self, request: Any, response: Any) -> Any:
+        """Resume playback."""
+        self.engine.resume()
+        response.success, response.message = True, 'playing'
+        return response
+
+    def handle_toggle_paused(self, request: Any, response: Any) -> Any:
+        """Pause if playing, resume if paused."""
+        if self.engine.paused:
+            return self.handle_resume(request, response)
+        return self.handle_pause(request, response)
+
+    def handle_is_paused(self, request: Any, response: Any) -> Any:
+        """Report 'paused' or 'playing' in the message."""
+        response.success = True
+        response.message = 'paused' if self.engine.paused else 'playing'
+        return response
+
+    def handle_play_next(self, request: Any, response: Any) -> Any:
+        """Publish one message while paused (or grant a credit in lockstep)."""
+        response.success = self.engine.play_next()
+        response.message = 'published one message' if response.success else (
+            'play_next works only while paused (or in lockstep) and before the end')
+        return response
+
+    def handle_set_paused(self, request: Any, response: Any) -> Any:
+        """Pause (true) or resume (false); SetPaused.paused or SetBool.data."""
+        paused = getattr(request, 'paused', getattr(request, 'data', False))
+        return self.handle_pause(request, response) if paused else self.handle_resume(
+            request, response)
+
+    def handle_set_rate(self, request: Any, response: Any) -> Any:
+        """Set the rate factor (> 0)."""
+        try:
+            self.engine.set_rate(float(request.rate))
+        except BagConfigError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        response.success, response.message = True, f'rate {request.rate}'
+        return response
+
+    def handle_seek(self, request: Any, response: Any) -> Any:
+        """Jump to a bag time (builtin_interfaces/Time)."""
+        response.success = self.engine.seek(stamp_ns(request.time))
+        response.message = 'seeked' if response.success else 'playback has ended'
+        return response
+
+    def _on_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
+        for param in params:
+            if param.name == 'rate':
+                try:
+                    self.engine.set_rate(float(param.value))
+                except (BagConfigError, TypeError, ValueError) as exc:
+                    return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    # ---- shutdown ------------------------------------------------------------------------
+    def wait_for_acked(self) -> None:
+        """Wait (bounded) until reliable subscribers acknowledged what was published."""
+        timeout = Duration(nanoseconds=int(self.config.wait_for_acked_timeout * 1e9))
+        for pub in self._pubs.values():
+            pub.wait_for_all_acked(timeout)
+
+    def destroy_node(self) -> None:
+        """Stop playback, close the bag, destroy the node."""
+        engine = getattr(self, 'engine', None)
+        if engine is not None:
+            engine.stop()
+            self._thread.join()
+        if self._source is not None:
+            self._source.close()
+        super().destroy_node()
+
+
+def run(parameter_overrides: Sequence[Parameter] = (), args: Optional[List[str]] = None) -> int:
+    """Play a bag to its end (or until SIGINT/SIGTERM); return the exit status."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = BagPlayerNode(parameter_overrides=list(parameter_overrides))
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not node.done.is_set():
+            executor.spin_once(timeout_sec=0.1)
+        node.wait_for_acked()
+        return 0 if node.error is None else 1
+    except BagError as exc:
+        print(f'bag_player: {exc}', file=sys.stderr)
+        return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def main(args: Optional[List[str]] = None) -> None:
+    """Console entry point: `bag_player --ros-args -p uri:=<bag> ...`."""
+    sys.exit(run(args=args if args is not None else sys.argv))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,162 @@
+"""
+Conversions between the core's arrays and ROS messages: the only place quaternions flip.
+
+The core (MuJoCo) stores quaternions ``wxyz``; ROS messages carry ``x y z w``. Positions are
+metres and velocities m/s and rad/s in the world frame (REP-103, Z up) on both sides.
+"""
+
+from typing import Sequence
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Pose, Quaternion, TransformStamped, Twist, Vector3
+import numpy as np
+from sensor_msgs.msg import JointState
+from simxr_msgs.msg import HumanoidState, ReferencePose
+from simxr_sim.core.humanoid import smpl
+from simxr_sim.core.humanoid.accessors import HumanoidStateArrays
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+
+def wxyz_to_ros(q: np.ndarray) -> Quaternion:
+    """Return a ROS quaternion (x y z w) from a MuJoCo one (w x y z)."""
+    return Quaternion(x=float(q[1]), y=float(q[2]), z=float(q[3]), w=float(q[0]))
+
+
+def ros_to_wxyz(q: Quaternion) -> np.ndarray:
+    """Return a MuJoCo quaternion (w x y z) from a ROS one (x y z w)."""
+    return np.array([q.w, q.x, q.y, q.z], dtype=np.float64)
+
+
+def time_msg(seconds: float) -> Time:
+    """Return a builtin_interfaces/Time for a time in seconds (>= 0)."""
+    nanoseconds = int(round(seconds * 1e9))
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def poses(positions: np.ndarray, quats_wxyz: np.ndarray) -> list[Pose]:
+    """Return one Pose per row of (N, 3) positions and (N, 4) wxyz quaternions."""
+    return [Pose(position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                 orientation=wxyz_to_ros(q)) for p, q in zip(positions, quats_wxyz)]
+
+
+def twists(linear: np.ndarray, angular: np.ndarray) -> list[Twist]:
+    """Return one Twist per row of (N, 3) linear and (N, 3) angular velocities."""
+    return [Twist(linear=Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2])),
+                  angular=Vector3(x=float(w[0]), y=float(w[1]), z=float(w[2])))
+            for v, w in zip(linear, angular)]
+
+
+def humanoid_state_msg(state: HumanoidStateArrays, *, stamp: Time, frame_id: str, tick: int,
+                       sim_time: float, fallen: bool, diverged: bool, motion_name: str,
+                       motion_frame: int) -> HumanoidState:
+    """Return the HumanoidState message of a core state snapshot."""
+    msg = HumanoidState(tick=tick, sim_time=sim_time, fallen=fallen, diverged=diverged,
+                        motion_name=motion_name, motion_frame=motion_frame)
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.body_names = list(smpl.BODY_NAMES)
+    msg.body_poses = poses(state.body_pos, state.body_quat)
+    msg.body_velocities = twists(state.body_lin_vel, state.body_ang_vel)
+    msg.body_contacts = [bool(c) for c in state.floor_contact]
+    msg.joint_names = list(smpl.HINGE_NAMES)
+    msg.joint_positions = state.joint_pos.astype(float).tolist()
+    msg.joint_velocities = state.joint_vel.astype(float).tolist()
+    return msg
+
+
+def body_arrays(body_poses: Sequence[Pose]) -> tuple[np.ndarray, np.ndarray]:
+    """Return (N, 3) positions and (N, 4) wxyz quaternions of a list of poses."""
+    pos = np.array([[p.position.x, p.position.y, p.position.z] for p in body_poses])
+    quat = np.array([ros_to_wxyz(p.orientation) for p in body_poses])
+    return pos.reshape(-1, 3), quat.reshape(-1, 4)
+
+
+def reference_pose_msg(*, stamp: Time, frame_id: str, motion_name: str, frame: int,
+                       body_pos: np.ndarray, body_quat: np.ndarray, lin_vel: np.ndarray,
+                       ang_vel: np.ndarray) -> ReferencePose:
+    """Return the ReferencePose message of one reference frame."""
+    msg = ReferencePose(motion_name=motion_name, frame=frame)
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.body_names = list(smpl.BODY_NAMES)
+    msg.body_poses = poses(body_pos, body_quat)
+    msg.body_velocities = twists(lin_vel, ang_vel)
+    return msg
+
+
+def joint_state_msg(state: HumanoidStateArrays, stamp: Time) -> JointState:
+    """Return the /joint_states message (hinges in HINGE_NAMES order; rad, rad/s)."""
+    msg = JointState(name=list(smpl.HINGE_NAMES), position=state.joint_pos.tolist(),
+                     velocity=state.joint_vel.tolist())
+    msg.header.stamp = stamp
+    return msg
+
+
+def _quat_conj_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Return conj(a) * b for wxyz quaternions: b expressed in a's frame."""
+    w1, x1, y1, z1 = a[0], -a[1], -a[2], -a[3]
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+                     w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                     w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+def _rotate_inverse(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vector v by the inverse of the wxyz quaternion q."""
+    w, u = q[0], -q[1:]
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+
+
+def body_transforms(state: HumanoidStateArrays, stamp: Time,
+                    world_frame: str) -> list[TransformStamped]:
+    """Return the kinematic tree as transforms: world -> Pelvis, then parent -> child."""
+    transforms = []
+    for i, name in enumerate(smpl.BODY_NAMES):
+        parent = smpl.PARENTS[i]
+        t = TransformStamped()
+        t.header.stamp = stamp
+        t.child_frame_id = name
+        if parent < 0:
+            t.header.frame_id = world_frame
+            offset, rotation = state.body_pos[i], state.body_quat[i]
+        else:
+            t.header.frame_id = smpl.BODY_NAMES[parent]
+            parent_quat = state.body_quat[parent]
+            offset = _rotate_inverse(parent_quat, state.body_pos[i] - state.body_pos[parent])
+            rotation = _quat_conj_mul(parent_quat, state.body_quat[i])
+        t.transform.translation = Vector3(x=float(offset[0]), y=float(offset[1]),
+                                          z=float(offset[2]))
+        t.transform.rotation = wxyz_to_ros(rotation)
+        transforms.append(t)
+    return transforms
+
+
+_BONE_COLOR = ColorRGBA(r=0.2, g=0.6, b=1.0, a=1.0)
+_FALLEN_COLOR = ColorRGBA(r=1.0, g=0.3, b=0.2, a=1.0)
+_JOINT_COLOR = ColorRGBA(r=0.95, g=0.95, b=0.95, a=1.0)
+
+
+def avatar_markers(state: HumanoidStateArrays, stamp: Time, frame_id: str,
+                   fallen: bool) -> MarkerArray:
+    """Return the avatar as a stick figure: bones (line list) and joints (sphere list)."""
+    bones = Marker(ns='avatar', id=0, type=Marker.LINE_LIST, action=Marker.ADD)
+    joints = Marker(ns='avatar', id=1, type=Marker.SPHERE_LIST, action=Marker.ADD)
+    for marker in (bones, joints):
+        marker.header.stamp = stamp
+        marker.header.frame_id = frame_id
+        marker.pose.orientation.w = 1.0
+        marker.frame_locked = False
+    bones.scale.x = 0.03  # line width (m)
+    bones.color = _FALLEN_COLOR if fallen else _BONE_COLOR
+    joints.scale = Vector3(x=0.05, y=0.05, z=0.05)  # sphere diameter (m)
+    joints.color = _JOINT_COLOR
+    for i, parent in enumerate(smpl.PARENTS):
+        p = state.body_pos[i]
+        joints.points.append(Point(x=float(p[0]), y=float(p[1]), z=float(p[2])))
+        if parent >= 0:
+            q = state.body_pos[parent]
+            bones.points.append(Point(x=float(q[0]), y=float(q[1]), z=float(q[2])))
+            bones.points.append(Point(x=float(p[0]), y=float(p[1]), z=float(p[2])))
+    return MarkerArray(markers=[bones, joints])
