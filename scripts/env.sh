@@ -21,5 +21,9 @@ if [ "${1:-}" != --venv-only ] && [ -f "$_simxr_root/ros_ws/install/setup.bash" 
   # shellcheck source=/dev/null
   source "$_simxr_root/ros_ws/install/setup.bash"
   eval "$_simxr_nounset"
+  # The simxr command line (ROS installs node executables under lib/<package>/).
+  export PATH="$_simxr_root/ros_ws/install/simxr_bringup/lib/simxr_bringup:$PATH"
 fi
+# Offscreen rendering without a display: EGL with Mesa (see README, "Rendering").
+export MUJOCO_GL="${MUJOCO_GL:-egl}"
 unset _simxr_root _simxr_venv _simxr_nounset

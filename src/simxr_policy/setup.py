@@ -21,7 +21,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'pd_baseline_node = simxr_policy.nodes.pd_baseline_node:main',
         ],
     },
 )

@@ -23,5 +23,8 @@ setup(
         'console_scripts': [
             'sim_node = simxr_sim.nodes.sim_node:main',
         ],
+        'simxr.commands': [
+            'motion = simxr_sim.cli_motion:register',
+        ],
     },
 )

@@ -9,6 +9,7 @@ installed.
 
 import argparse
 from importlib.metadata import entry_points
+import os
 import sys
 from typing import Optional, Sequence
 
@@ -17,11 +18,19 @@ ENTRY_POINT_GROUP = 'simxr.commands'
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the parser with every installed subcommand registered."""
+    # MuJoCo picks its OpenGL backend at import; without a display, EGL (Mesa) works.
+    os.environ.setdefault('MUJOCO_GL', 'egl')
     parser = argparse.ArgumentParser(
         prog='simxr', description='SimXR: a simulated avatar driven by XR headset sensors.')
     subparsers = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
     for entry in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
-        entry.load()(subparsers)
+        try:
+            register = entry.load()
+        except ImportError as exc:  # one broken package must not take the others down
+            print(f'simxr: subcommand {entry.name!r} ({entry.value}) is unavailable: {exc}',
+                  file=sys.stderr)
+            continue
+        register(subparsers)
     return parser
 
 

@@ -90,7 +90,8 @@ def test_nan_target_is_flagged_and_recovered():
     assert not physics.step(ZERO).diverged
 
 
-def test_huge_velocity_is_flagged_and_recovered():
+def test_huge_velocity_is_flagged_and_recovered(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo appends its warning to ./MUJOCO_LOG.TXT
     physics = Physics()
     physics.reset(joint_vel=np.full(smpl.NUM_DOF, 1e4))
     result = physics.step(ZERO)

@@ -1,12 +1,13 @@
 """
 N humanoids stepped together for training, on worker processes over shared memory.
 
-Measured on the 2-core dev machine (64 envs, 8 substeps per tick, medians of 7 interleaved
-runs of 15 ticks, env-ticks/s): serial 1448, a 2-thread pool over separate MjData 1704
-(1.18x; ``mj_step`` releases the GIL, but about 100 us per env tick of NumPy bookkeeping and
-state reading does not), 2 processes 1949 (1.35x) even with pickled pipes. So the
+Measured on the 2-core dev machine (64 envs, 8 substeps per tick, step + read_state,
+medians of 7 interleaved runs, env-ticks/s): serial 1448, a 2-thread pool over separate
+MjData 1704 (1.18x; ``mj_step`` releases the GIL, but about 100 us per env tick of NumPy
+bookkeeping and state reading does not), 2 processes with pickled pipes 1949 (1.35x). So the
 environments live in ``num_workers`` processes, one contiguous chunk each; targets, flags
-and state arrays pass through one shared-memory block and the pipes carry only commands.
+and state arrays pass through one shared-memory block and the pipes carry only commands
+(bench/bench_physics.py: 1.26-1.80x serial on this noisy host).
 With ``num_workers=1`` everything runs in this process (no start-up cost; used by tests).
 
 Each environment is a ``Physics`` with its own MjData; results are bitwise equal to stepping

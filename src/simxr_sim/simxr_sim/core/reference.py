@@ -9,14 +9,17 @@ reset state of every frame. A ``MotionLibrary`` holds named tracks.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Mapping
 
 import numpy as np
 
-from simxr_sim.core.motion import motion as motion_lib
+from simxr_sim.core.motion import motion as motion_lib, procedural
 from simxr_sim.core.motion.motion import Motion
+from simxr_sim.core.motion.procedural import ProceduralConfig
+from simxr_sim.core.motion.rotations import mat_to_quat
 from simxr_sim.errors import ResetError
 
 PROCEDURAL_PREFIX = 'procedural:'
@@ -48,7 +51,7 @@ class ReferenceTrack:
         self.motion = track
         self.fps = float(control_rate_hz)
         self.body_pos, body_rot = motion_lib.fk(track)  # (T, 24, 3) m, (T, 24, 3, 3)
-        self.body_quat = _mats_to_quats(body_rot)  # (T, 24, 4) wxyz
+        self.body_quat = mat_to_quat(body_rot)  # (T, 24, 4) wxyz
         self.body_lin_vel, self.body_ang_vel = motion_lib.velocities(track)
         self.hinge_pos = motion_lib.hinge_angles(track)  # (T, 69) rad
         self.hinge_vel = motion_lib.hinge_velocities(track)  # (T, 69) rad/s
@@ -83,11 +86,6 @@ class ReferenceTrack:
         return self.hinge_pos[min(max(frame, 0), self.num_frames - 1)].copy()
 
 
-def _mats_to_quats(mats: np.ndarray) -> np.ndarray:
-    from simxr_sim.core.motion.rotations import mat_to_quat
-    return mat_to_quat(mats)
-
-
 class MotionLibrary:
     """Named reference tracks, all at one control rate."""
 
@@ -118,11 +116,31 @@ class MotionLibrary:
         return dict(self._tracks)
 
 
+def procedural_config(spec: str, height_scale: float = 1.0) -> ProceduralConfig:
+    """
+    Parse ``procedural:<kind>[:<duration s>[:<seed>]]``, e.g. ``procedural:walk:20:3``.
+
+    Raises ResetError naming the valid kinds or the malformed part.
+    """
+    parts = spec[len(PROCEDURAL_PREFIX):].split(':')
+    kind = parts[0]
+    if kind not in procedural.KINDS or len(parts) > 3:
+        raise ResetError(f'bad motion spec {spec!r}: use procedural:<kind>[:<duration s>'
+                         f'[:<seed>]] with kind one of {", ".join(procedural.KINDS)}')
+    try:
+        duration = float(parts[1]) if len(parts) > 1 else ProceduralConfig.duration
+        seed = int(parts[2]) if len(parts) > 2 else ProceduralConfig.seed
+    except ValueError:
+        raise ResetError(f'bad motion spec {spec!r}: duration must be a number of seconds '
+                         'and seed an integer') from None
+    return ProceduralConfig(kind=kind, duration=duration, seed=seed, height_scale=height_scale)
+
+
 def load_motion(spec: str, height_scale: float = 1.0) -> Motion:
-    """Load a motion from a project .npz path or a ``procedural:<kind>`` spec."""
+    """Load a motion from a project .npz path or a ``procedural:...`` spec."""
     if spec.startswith(PROCEDURAL_PREFIX):
-        from simxr_sim.core.motion import procedural
-        return procedural.generate(spec[len(PROCEDURAL_PREFIX):], height_scale=height_scale)
+        motion = procedural.generate(procedural_config(spec, height_scale))
+        return dataclasses.replace(motion, name=spec)
     path = Path(spec).expanduser()
     if not path.is_file():
         raise ResetError(f'motion file {path} does not exist; import one with '

@@ -159,9 +159,10 @@ class SimLoop:
             return self.physics.read_state()
         reason = self.task.update(state, reference)
         if reason is not TerminationReason.NONE and not self.fallen:
-            self.fallen = True
             self.stats.falls += 1
             if self.config.reset_on_fall:
-                frame = self.reference_frame
-                state = self.reset(self.track.name, frame)
+                state = self.reset(self.track.name, self.reference_frame)
+            self.fallen = True  # sticky for the episode; with reset_on_fall, this tick only
+        elif self.config.reset_on_fall:
+            self.fallen = False
         return state

@@ -8,8 +8,12 @@ damping term is only stable while ``dt < 2 I / kd``, and the distal links here (
 0.01 kg m^2 with armature, kd 30 N m s/rad) need dt < 0.7 ms, i.e. about 1.4 kHz physics and a
 Python call per substep. With position actuators MuJoCo treats the ``kv`` term implicitly
 (skipped while clamped), the targets are set once per control tick and the substeps run in C.
-Measured (bench/probe in the report): explicit PD diverged within 1 s at 1/120 s and 1/240 s;
-position actuators held the standing pose at both.
+Measured on the dev machine (rest pose on the floor, targets 0, 5 s): explicit PD (motors,
+Euler, torque computed every step) diverged within 0.05 s at dt 1/60, 1/120 and 1/240 s
+and fell after 0.3 s at 1/480 s; position actuators stayed finite at all four, kept standing
+for the whole 5 s at 1/240 and 1/480 s and tipped over after 2.0 / 2.5 s at 1/60 / 1/120 s.
+Hence the 1/240 s default (8 substeps per 30 Hz tick; about 1100-1800 ticks/s on one core).
+Targets are clamped to the joint ranges (``ctrlrange``).
 
 Units: metres, kilograms, seconds, radians; Z up (REP-103).
 """
@@ -30,8 +34,9 @@ from simxr_sim.errors import ConfigError
 # Bump when the builder changes the dynamics, so old checkpoints' fingerprints stop matching.
 MODEL_VERSION = 1
 FLOOR_NAME = 'floor'
-TRACK_CAMERA = 'track'
-FRONT_CAMERA = 'front'
+TRACK_CAMERA = 'track'  # on the pelvis, follows the centre of mass, looks from the right
+FRONT_CAMERA = 'front'  # fixed, 3.5 m in front of the origin
+_TILT_S, _TILT_C = math.sin(math.radians(10.0)), math.cos(math.radians(10.0))  # 10 deg down
 
 
 @dataclass(frozen=True)
@@ -144,8 +149,8 @@ def _add_scene(spec: mujoco.MjSpec) -> None:
     spec.worldbody.add_light(name='sun', pos=[0.0, 0.0, 4.0], dir=[0.0, 0.0, -1.0],
                              type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, castshadow=False,
                              diffuse=[0.7, 0.7, 0.7])
-    spec.worldbody.add_camera(name=FRONT_CAMERA, pos=[3.0, 0.0, 1.2],
-                              quat=_quat_from_xyaxes((0, 1, 0), (0, 0, 1)))
+    spec.worldbody.add_camera(name=FRONT_CAMERA, pos=[3.5, 0.0, 1.4],
+                              quat=_quat_from_xyaxes((0, 1, 0), (-_TILT_S, 0, _TILT_C)))
 
 
 def _add_geom(body: mujoco.MjsBody, i: int, s: float, config: HumanoidConfig) -> None:
@@ -182,8 +187,8 @@ def build_spec(config: HumanoidConfig = HumanoidConfig()) -> mujoco.MjSpec:
         if i == 0:
             body = spec.worldbody.add_body(name=name, pos=[0.0, 0.0, s * smpl.REST_PELVIS_HEIGHT])
             body.add_freejoint(name=name)
-            body.add_camera(name=TRACK_CAMERA, pos=[0.0, -3.0, 0.3],
-                            quat=_quat_from_xyaxes((1, 0, 0), (0, 0, 1)),
+            body.add_camera(name=TRACK_CAMERA, pos=[0.0, -3.5, 0.4],
+                            quat=_quat_from_xyaxes((1, 0, 0), (0, _TILT_S, _TILT_C)),
                             mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM)
         else:
             body = bodies[smpl.PARENTS[i]].add_body(name=name, pos=(s * smpl.OFFSETS[i]).tolist())

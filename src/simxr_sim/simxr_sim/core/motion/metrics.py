@@ -41,7 +41,7 @@ class FootStats:
         return float(np.mean(list(self.skate_cm_per_frame.values())))
 
 
-def foot_contacts(motion: Motion, contact_height: float = 0.05,
+def foot_contacts(motion: Motion, contact_height: float = 0.03,
                   pos_rot: tuple[np.ndarray, np.ndarray] | None = None
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Sole heights (T, 4) and contact flags (T, 4) of the foot boxes (FOOT_BODIES order)."""
@@ -50,7 +50,7 @@ def foot_contacts(motion: Motion, contact_height: float = 0.05,
     return h, h < contact_height
 
 
-def foot_stats(motion: Motion, contact_height: float = 0.05) -> FootStats:
+def foot_stats(motion: Motion, contact_height: float = 0.03) -> FootStats:
     """Contact fraction, skating (cm/frame), penetration (mm) of the feet."""
     pos, rot = fk(motion)
     h, contact = foot_contacts(motion, contact_height, (pos, rot))

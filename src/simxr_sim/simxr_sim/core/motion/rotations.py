@@ -120,7 +120,7 @@ def _rot_axis(a: np.ndarray, axis: int) -> np.ndarray:
     a = np.asarray(a, dtype=np.float64)
     c, s = np.cos(a), np.sin(a)
     m = np.zeros(a.shape + (3, 3))
-    i, j = [k for k in range(3) if k != axis]
+    i, j = (axis + 1) % 3, (axis + 2) % 3
     m[..., axis, axis] = 1.0
     m[..., i, i] = c
     m[..., j, j] = c

@@ -1,0 +1,142 @@
+"""
+``simxr demo``: the best end-to-end run the project can do today.
+
+It starts the sim node and the PD-only baseline policy in one process, drives the humanoid
+in lockstep through ROS topics along a reference motion (procedural by default, or any
+project motion file), shows progress, and writes a plot and a side-by-side video (simulated
+avatar | reference) to ``--out``. Falls are detected by the sim, which resets the episode
+onto the reference and carries on.
+"""
+
+import argparse
+from pathlib import Path
+import sys
+import time
+
+import numpy as np
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from simxr_bringup.core.episode_log import EpisodeLog, plot, summary
+from simxr_msgs.msg import HumanoidState, ReferencePose
+from simxr_policy.nodes.pd_baseline_node import PDBaselineNode
+from simxr_sim.nodes.convert import body_arrays
+from simxr_sim.nodes.sim_node import SimNode, STATE_QOS
+
+
+class _Logger(Node):
+    """Collect states and the matching reference poses by tick."""
+
+    def __init__(self, log: EpisodeLog, context) -> None:
+        super().__init__('demo_logger', context=context)
+        self.log = log
+        self._reference: dict[int, ReferencePose] = {}
+        self.create_subscription(ReferencePose, 'reference_pose', self._on_reference,
+                                 STATE_QOS)
+        self.create_subscription(HumanoidState, 'humanoid_state', self._on_state, STATE_QOS)
+        self.last_tick = -1
+
+    def _on_reference(self, msg: ReferencePose) -> None:
+        self._reference[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = msg
+
+    def _on_state(self, msg: HumanoidState) -> None:
+        key = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        reference = self._reference.pop(key, None)
+        if reference is None:
+            return
+        sim_pos, sim_quat = body_arrays(msg.body_poses)
+        ref_pos, ref_quat = body_arrays(reference.body_poses)
+        self.log.add(len(self.log), sim_pos, ref_pos, sim_quat[0], ref_quat[0],
+                     np.asarray(msg.joint_positions), msg.fallen)
+        self.last_tick = msg.tick
+
+
+def _render_video(log: EpisodeLog, motion_spec: str, path: Path, max_seconds: float) -> Path:
+    from simxr_sim.core.reference import build_library
+    from simxr_sim.core.render import AvatarRenderer, write_video
+    import cv2
+    track = build_library([motion_spec], log.control_rate_hz)[motion_spec]
+    renderer = AvatarRenderer(width=400, height=300)
+    frames_max = int(max_seconds * log.control_rate_hz)
+
+    def frames():
+        for i in range(min(len(log), frames_max)):
+            sim = renderer.render(log.sim_pos[i][0], log.root_quat[i], log.hinges[i])
+            ref_frame = track.num_frames and i % track.num_frames
+            ref = renderer.render(log.ref_pos[i][0], log.ref_root_quat[i],
+                                  track.hinge_pos[ref_frame])
+            for image, label in ((sim, 'simulated (PD baseline)'), (ref, 'reference')):
+                cv2.putText(image, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
+                            (255, 255, 255), 1, cv2.LINE_AA)
+            yield np.concatenate([sim, ref], axis=1)
+    try:
+        return write_video(frames(), path, log.control_rate_hz)
+    finally:
+        renderer.close()
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the demo graph and write its report."""
+    out = Path(args.out)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    common = [Parameter('motions', value=[args.motion])]
+    sim = SimNode(context=context, parameter_overrides=common + [
+        Parameter('reset_on_fall', value=True), Parameter('mode', value='lockstep')])
+    rate = sim.config.humanoid.control_rate_hz
+    log = EpisodeLog(control_rate_hz=rate)
+    nodes = [sim, PDBaselineNode(context=context, parameter_overrides=common),
+             _Logger(log, context)]
+    for node in nodes:
+        executor.add_node(node)
+    # The initial state was published before the policy existed: re-send it by resetting.
+    sim.loop.reset('', 0)
+    sim._publish(sim.loop.physics.read_state())
+    target_ticks = int(args.seconds * rate)
+    start, last_report = time.monotonic(), 0.0
+    print(f'demo: {args.motion}, {args.seconds:g} s of simulated time, lockstep through ROS',
+          flush=True)
+    try:
+        while len(log) < target_ticks:
+            executor.spin_once(timeout_sec=1.0)
+            wall = time.monotonic() - start
+            if wall - last_report >= 1.0:
+                last_report = wall
+                print(f'  tick {len(log):5d}/{target_ticks}  sim {len(log) / rate:5.1f} s  '
+                      f'falls {sim.loop.stats.falls}  x{len(log) / rate / wall:4.1f} real time',
+                      flush=True)
+            if wall > args.timeout:
+                print('demo: the graph stopped answering (timeout)', file=sys.stderr)
+                return 1
+    except KeyboardInterrupt:
+        print('demo: interrupted; reporting what ran', file=sys.stderr)
+    finally:
+        for node in nodes:
+            executor.remove_node(node)
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    numbers = summary(log)
+    print('demo: ' + ', '.join(f'{k} {v:.3g}' if isinstance(v, float) else f'{k} {v}'
+                               for k, v in numbers.items()))
+    figure = plot(log, out / 'demo.png', f'PD-only baseline on {args.motion}')
+    print(f'demo: plot  {figure}')
+    if not args.no_video:
+        video = _render_video(log, args.motion, out / 'demo.mp4', args.video_seconds)
+        print(f'demo: video {video}')
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``demo`` to the simxr command line."""
+    parser = subparsers.add_parser('demo', help='drive the avatar end to end and report')
+    parser.add_argument('--motion', default='procedural:walk:10',
+                        help='project .npz motion or procedural:<kind>[:<s>[:<seed>]]')
+    parser.add_argument('--seconds', type=float, default=10.0, help='simulated seconds')
+    parser.add_argument('--out', default='out/demo', help='folder for the plot and video')
+    parser.add_argument('--no-video', action='store_true', help='skip the video')
+    parser.add_argument('--video-seconds', type=float, default=10.0,
+                        help='length of the video (s)')
+    parser.add_argument('--timeout', type=float, default=300.0, help='wall-clock limit (s)')
+    parser.set_defaults(run=run)
