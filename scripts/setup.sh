@@ -85,7 +85,7 @@ rerun: what is installed stays, and only the missing packages are fetched."
 }
 
 ensure_packages() {
-  local want; want="$(hash_files "$ROOT/requirements.txt" "$ROOT/constraints.txt")"
+  local want; want="$(hash_files "$ROOT"/requirements*.txt "$ROOT/constraints.txt")"
   if [ "$(cat "$VENV/.simxr-packages" 2>/dev/null)" = "$want" ]; then return; fi
   say "installing the pinned packages into $VENV (about a minute from a warm cache)"
   rm -f "$VENV/.simxr-packages"
@@ -127,6 +127,9 @@ the package it names and rerun; 'make clean' removes the workspace for a fresh s
 
 main() {
   mkdir -p "$WS"
+  # One set-up at a time per checkout: concurrent pip or colcon runs would corrupt each other.
+  exec 9>"$WS/.setup.lock"
+  flock 9
   if [ "${SIMXR_SKIP_VENV_ROS:-0}" = 1 ]; then
     [ -n "${ROS_DISTRO:-}" ] || die "SIMXR_SKIP_VENV_ROS=1 needs a sourced ROS 2 Jazzy \
 (source /opt/ros/jazzy/setup.bash first)."

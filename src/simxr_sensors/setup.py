@@ -12,6 +12,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config/rigs', glob('config/rigs/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -23,6 +24,9 @@ setup(
         'console_scripts': [
             'bag_player = simxr_sensors.nodes.bag_player:main',
             'bag_recorder = simxr_sensors.nodes.bag_recorder:main',
+        ],
+        'simxr.commands': [
+            'bag = simxr_sensors.cli_bag:register',
         ],
     },
 )

@@ -7,3 +7,11 @@ class PolicyError(Exception):
 
 class PolicyInputError(PolicyError, ValueError):
     """A policy got an observation it cannot act on (unknown motion, wrong size, NaN)."""
+
+
+class PolicyConfigError(PolicyError, ValueError):
+    """A training or policy setting is out of range, unknown or malformed."""
+
+
+class CheckpointError(PolicyError):
+    """A checkpoint cannot be read, is corrupt, or does not fit this humanoid or code."""

@@ -1,8 +1,8 @@
 """
 `simxr bag play|record|info|repair`: argparse wiring for the bag tools.
 
-`register(subparsers)` adds the `bag` command; every leaf parser sets `func`, a callable
-taking the parsed namespace and returning the exit status (`sys.exit(args.func(args))`).
+`register(subparsers)` adds the `bag` command; every leaf parser sets `run`, a callable
+taking the parsed namespace and returning the exit status (`sys.exit(args.run(args))`).
 Flag names and defaults follow `ros2 bag play` / `ros2 bag record` (Jazzy).
 """
 
@@ -51,7 +51,7 @@ def _add_play(sub: Any) -> None:
                       help='message type of the ack topic')
     play.add_argument('--lockstep-pace-topic', default='',
                       help='one credit releases messages up to the next one on this topic')
-    play.set_defaults(func=_play)
+    play.set_defaults(run=_play)
 
 
 def player_parameters(args: argparse.Namespace) -> List[Any]:
@@ -97,7 +97,7 @@ def _add_record(sub: Any) -> None:
                         help='ms between scans of the graph for new topics')
     record.add_argument('--flush-interval', type=float, default=1.0,
                         help='s between chunk writes (what a SIGKILL can lose)')
-    record.set_defaults(func=_record)
+    record.set_defaults(run=_record)
 
 
 def recorder_parameters(args: argparse.Namespace) -> List[Any]:
@@ -154,12 +154,12 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     _add_record(sub)
     info = sub.add_parser('info', help='print what ros2 bag info prints')
     info.add_argument('bag_path', help='bag directory or .mcap/.db3 file')
-    info.set_defaults(func=_info)
+    info.set_defaults(run=_info)
     repair = sub.add_parser('repair', help='rebuild a bag cut short (SIGKILL) into a valid one')
     repair.add_argument('bag_path', help='bag directory or its .mcap file')
     repair.add_argument('--no-backup', action='store_true',
                         help='do not keep the original file as <name>.mcap.truncated')
     repair.add_argument('--force', action='store_true',
                         help='rewrite even a bag that reads fine')
-    repair.set_defaults(func=_repair)
+    repair.set_defaults(run=_repair)
     return bag

@@ -1,4 +1,5 @@
-"""Fixtures of the simxr_sensors tests: small bags written with rosbags.
+"""
+Fixtures of the simxr_sensors tests: small bags written with rosbags.
 
 ROS fixtures (ros_domain, ros_context, spinner, processes, wait_for) come from the
 repository's conftest.py.
@@ -31,7 +32,8 @@ def _qos(reliability: QosReliability, durability: QosDurability) -> Qos:
 
 def write_test_bag(path: Path, storage: str = 'mcap', n_a: int = 10, gap_a_ms: int = 50,
                    n_b: int = 5, custom: bool = True) -> List[Message]:
-    """Write a bag and return its messages in time order.
+    """
+    Write a bag and return its messages in time order.
 
     /a std_msgs/String every gap_a_ms from T0 (reliable), /b geometry_msgs/PoseStamped
     every 100 ms from T0 + 25 ms (best effort), /c a custom type (3 messages).

@@ -1,4 +1,5 @@
-"""``simxr motion``: import, inspect and preview motions (argparse only, no ROS).
+"""
+``simxr motion``: import, inspect and preview motions (argparse only, no ROS).
 
 ``register(subparsers)`` adds the ``motion`` command to a top-level ``simxr`` parser;
 ``main(argv)`` runs it standalone (``python -m simxr_sim.cli_motion ...``).
@@ -37,20 +38,20 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     imp.add_argument('--foot-skate', action='store_true', help='reduce foot skating (leg IK)')
     imp.add_argument('--duration', type=float, default=5.0, help='procedural: seconds')
     imp.add_argument('--seed', type=int, default=0, help='procedural: random seed')
-    imp.set_defaults(func=_cmd_import)
+    imp.set_defaults(run=_cmd_import)
 
     ins = sub.add_parser('inspect', help='frames, fps, duration, foot contact and skating')
     ins.add_argument('motion', help='a project .npz (or any importable file)')
     ins.add_argument('--contact-height', type=float, default=0.03,
                      help='a foot box is in contact below this height (m)')
-    ins.set_defaults(func=_cmd_inspect)
+    ins.set_defaults(run=_cmd_inspect)
 
     pre = sub.add_parser('preview', help='render a stick-figure preview video (.mp4 / .avi)')
     pre.add_argument('motion', help='a project .npz (or any importable file)')
     pre.add_argument('-o', '--output', required=True, help='video file (.mp4 or .avi)')
     pre.add_argument('--size', type=int, default=480, help='frame height in pixels')
     pre.add_argument('--max-frames', type=int, default=0, help='0: all frames')
-    pre.set_defaults(func=_cmd_preview)
+    pre.set_defaults(run=_cmd_preview)
     return p
 
 
@@ -101,7 +102,8 @@ _RIGHT = {i for i, n in enumerate(smpl.BODY_NAMES) if n.startswith('R_')}
 
 
 def render_stick_frames(motion: mo.Motion, size: int = 480, max_frames: int = 0):
-    """Yield BGR images (size x 2 size): a side and a front view of each frame.
+    """
+    Yield BGR images (size x 2 size): a side and a front view of each frame.
 
     Views follow the pelvis and its heading (the figure faces right in the side view and the
     viewer in the front view); left bodies are drawn blue, right red, the floor grey.
@@ -162,7 +164,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     register(parser.add_subparsers(dest='command', required=True))
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args))
+        return int(args.run(args))
     except (mo.MotionError, OSError) as e:
         print(f'error: {e}', file=sys.stderr)
         return 2

@@ -38,7 +38,7 @@ def test_batch_equals_serial(workers):
         for i, env in enumerate(serial):
             ref = env.read_state()
             for name in ('body_pos', 'body_quat', 'body_lin_vel', 'body_ang_vel', 'joint_pos',
-                         'joint_vel', 'floor_contact'):
+                         'joint_vel', 'floor_contact', 'joint_torque'):
                 assert np.array_equal(getattr(state, name)[i], getattr(ref, name)), name
             assert state.time[i] == ref.time
         with pytest.raises(ResetError, match='NaN'):

@@ -32,6 +32,8 @@ def test_pd_holds_rest_pose_standing():
     assert state.head_pos[2] > 1.45
     assert np.isclose(state.time, 5.0)
     assert set(np.array(smpl.BODY_NAMES)[state.floor_contact]) <= set(smpl.FOOT_BODIES)
+    limits = np.repeat(smpl.TORQUE_LIMIT, 3)
+    assert state.joint_torque.any() and (np.abs(state.joint_torque) <= limits + 1e-9).all()
 
 
 def test_without_pd_it_falls():

@@ -40,7 +40,7 @@ class EpisodeLog:
         self.fallen.append(fallen)
 
     def __len__(self) -> int:
-        """Number of ticks logged."""
+        """Return the number of ticks logged."""
         return len(self.ticks)
 
     def errors_mm(self) -> np.ndarray:
@@ -49,7 +49,7 @@ class EpisodeLog:
 
 
 def fall_starts(fallen: list[bool]) -> list[int]:
-    """Indices where the fallen flag rises (a new fall)."""
+    """Return the indices where the fallen flag rises (a new fall)."""
     flags = np.asarray(fallen, dtype=bool)
     return [int(i) for i in np.flatnonzero(flags & ~np.concatenate([[False], flags[:-1]]))]
 

@@ -18,9 +18,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from simxr_bringup.errors import GraphFileError
+import yaml
 
 
 @dataclass(frozen=True)

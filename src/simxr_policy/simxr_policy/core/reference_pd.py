@@ -19,9 +19,10 @@ from simxr_sim.errors import ResetError
 
 @dataclass(frozen=True)
 class ReferencePDConfig:
-    """Settings of the PD-only baseline.
+    """
+    Settings of the PD-only baseline.
 
-    Attributes:
+    Fields:
         lookahead_frames: how many control frames ahead of the state's frame the target
             pose is taken from (1: the next frame, PHC's convention).
 

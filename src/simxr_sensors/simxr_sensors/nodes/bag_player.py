@@ -224,17 +224,18 @@ class BagPlayerNode(Node):
                               ('is_paused', self.handle_is_paused),
                               ('play_next', self.handle_play_next)):
             self.create_service(Trigger, f'~/{name}', handler)
-        set_paused = _optional_srv('SetPaused')
-        self.create_service(set_paused or SetBool, '~/set_paused', self.handle_set_paused)
-        for name, handler in (('SetRate', self.handle_set_rate), ('Seek', self.handle_seek)):
-            srv = _optional_srv(name)
+        #: simxr_msgs/srv/SetPaused, or std_srvs/SetBool where simxr_msgs is missing.
+        self.set_paused_type = _optional_srv('SetPaused') or SetBool
+        self.create_service(self.set_paused_type, '~/set_paused', self.handle_set_paused)
+        for name, type_name, handler in (('set_rate', 'SetRate', self.handle_set_rate),
+                                         ('seek', 'Seek', self.handle_seek)):
+            srv = _optional_srv(type_name)
             if srv is None:
                 self.get_logger().warning(
-                    f'simxr_msgs/srv/{name} is not importable: no ~/{name.lower()} service '
+                    f'simxr_msgs/srv/{type_name} is not importable: no ~/{name} service '
                     '(source the workspace that builds simxr_msgs)')
             else:
-                self.create_service(srv, '~/' + ('set_rate' if name == 'SetRate' else 'seek'),
-                                    handler)
+                self.create_service(srv, f'~/{name}', handler)
 
     # ---- playback thread callbacks -------------------------------------------------------
     def _run(self) -> None:

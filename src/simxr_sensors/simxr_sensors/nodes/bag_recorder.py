@@ -38,6 +38,7 @@ RECORDER_PARAMETERS: Dict[str, Any] = {
     'polling_interval': (100, 'ms between graph scans'),
     'flush_interval': (1.0, 's between chunk flushes'),
     'chunk_size': (2 ** 20, 'bytes of a chunk that trigger a write'),
+    'queue_depth': (1000, 'subscription queue depth (keep last)'),
 }
 
 
@@ -66,7 +67,8 @@ class BagRecorderNode(Node):
                 include_hidden_topics=values['include_hidden_topics'],
                 polling_interval_ms=int(values['polling_interval']),
                 flush_interval=float(values['flush_interval']),
-                chunk_size=int(values['chunk_size']))
+                chunk_size=int(values['chunk_size']),
+                queue_depth=int(values['queue_depth']))
             self.writer = BagWriter(Path(self.config.output), self.config.chunk_size,
                                     prefixes=ament_prefixes())
         except BaseException:
@@ -111,7 +113,7 @@ class BagRecorderNode(Node):
                 continue
             self._subs[topic] = self.create_subscription(
                 msg_class, topic, partial(self._on_message, topic),
-                qos_to_rclpy(adapt_request(offers)), raw=True)
+                qos_to_rclpy(adapt_request(offers, self.config.queue_depth)), raw=True)
             self.get_logger().info(f'recording {topic} ({msgtype})')
 
     def _on_message(self, topic: str, data: bytes) -> None:

@@ -35,7 +35,7 @@ _STATE_SHAPES = {
     'time': (), 'body_pos': (smpl.NUM_BODIES, 3), 'body_quat': (smpl.NUM_BODIES, 4),
     'body_lin_vel': (smpl.NUM_BODIES, 3), 'body_ang_vel': (smpl.NUM_BODIES, 3),
     'joint_pos': (smpl.NUM_DOF,), 'joint_vel': (smpl.NUM_DOF,),
-    'floor_contact': (smpl.NUM_BODIES,),
+    'floor_contact': (smpl.NUM_BODIES,), 'joint_torque': (smpl.NUM_DOF,),
 }
 _SHAPES = {**_STATE_SHAPES, 'targets': (smpl.NUM_DOF,), 'diverged': ()}
 

@@ -58,7 +58,7 @@ class ReferenceTrack:
 
     @property
     def num_frames(self) -> int:
-        """Number of control-rate frames."""
+        """Return the number of control-rate frames."""
         return int(self.hinge_pos.shape[0])
 
     def check_frame(self, frame: int) -> int:

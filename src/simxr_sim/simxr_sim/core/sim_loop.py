@@ -34,9 +34,10 @@ class Mode(enum.Enum):
 
 @dataclass(frozen=True)
 class SimLoopConfig:
-    """Settings of the simulation loop.
+    """
+    Settings of the simulation loop.
 
-    Attributes:
+    Fields:
         mode: 'lockstep' or 'realtime'.
         humanoid: the model and integration settings.
         fall: the fall detector's thresholds.

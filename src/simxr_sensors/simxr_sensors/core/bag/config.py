@@ -133,6 +133,8 @@ class RecorderConfig:
     flush_interval: float = 1.0
     #: Chunk size in bytes that triggers a write (rosbags writes at 1 MiB).
     chunk_size: int = 2 ** 20
+    #: Subscription queue depth (keep last); rosbag2 uses 10, which drops bursts.
+    queue_depth: int = 1000
 
     def __post_init__(self) -> None:
         """Check the settings; raise BagConfigError saying which setting to fix."""
@@ -142,6 +144,8 @@ class RecorderConfig:
             raise BagConfigError(f'polling_interval {self.polling_interval_ms} ms must be > 0')
         if self.flush_interval <= 0.0:
             raise BagConfigError(f'flush_interval {self.flush_interval} s must be > 0')
+        if self.queue_depth < 1:
+            raise BagConfigError(f'queue_depth {self.queue_depth} must be >= 1')
         if self.chunk_size < 1024:
             raise BagConfigError(f'chunk_size {self.chunk_size} must be >= 1024 bytes')
         _check_regex('regex', self.regex)

@@ -52,6 +52,8 @@ class PlaybackEngine:
             stop = until if stop is None else min(stop, until)
         #: Exclusive end of playback in bag time (None: the bag's end).
         self.stop_ns = None if stop is None else stop + 1
+        #: Last bag time played; the clock stops there at the end.
+        self.end_ns = source.end_ns if stop is None else min(stop, source.end_ns)
         self._cv = threading.Condition()
         self._paused = config.start_paused
         self._clock = PlaybackClock(self.start_ns, config.rate,
@@ -70,9 +72,9 @@ class PlaybackEngine:
 
     # ---- queries -------------------------------------------------------------------------
     def clock_ns(self) -> int:
-        """Return the current bag time (what /clock shows)."""
+        """Return the current bag time (what /clock shows); it never passes the end."""
         with self._cv:
-            return self._clock.now()
+            return min(self._clock.now(), self.end_ns)
 
     @property
     def paused(self) -> bool:
@@ -183,6 +185,9 @@ class PlaybackEngine:
                 self._on_jump(start, 'loop')
         finally:
             with self._cv:
+                self._clock.pause()
+                if self._clock.now() > self.end_ns:
+                    self._clock.jump(self.end_ns)
                 self.finished.set()
                 self._cv.notify_all()
 

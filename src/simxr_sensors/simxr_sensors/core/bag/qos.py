@@ -5,7 +5,7 @@ QoS profiles as bags record them, and the choice of QoS to offer or request.
 choosing a profile follow rosbag2: the player offers the recorded profile when all recorded
 publishers agree on it and the rmw default (reliable, volatile, keep last 10) otherwise; the
 recorder requests best effort if any publisher offers best effort, and transient local only
-when all do.
+when all do (with a deeper queue than rosbag2's 10, so that bursts are not dropped).
 """
 
 from dataclasses import dataclass
@@ -97,11 +97,11 @@ def adapt_offer(recorded: Sequence[QosSpec]) -> QosSpec:
                    first.liveliness_lease_ns)
 
 
-def adapt_request(offered: Sequence[QosSpec]) -> QosSpec:
+def adapt_request(offered: Sequence[QosSpec], depth: int = DEFAULT_DEPTH) -> QosSpec:
     """Return the QoS the recorder requests so that it matches every offering publisher."""
     if not offered:
-        return QosSpec()
+        return QosSpec(depth=depth)
     reliable = all(q.reliability == 'reliable' for q in offered)
     latched = all(q.durability == 'transient_local' for q in offered)
     return QosSpec(reliability='reliable' if reliable else 'best_effort',
-                   durability='transient_local' if latched else 'volatile')
+                   durability='transient_local' if latched else 'volatile', depth=depth)

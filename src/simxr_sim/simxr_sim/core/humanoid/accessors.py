@@ -41,6 +41,8 @@ class HumanoidStateArrays:
         joint_pos: (69,) hinge angles in HINGE_NAMES order (rad).
         joint_vel: (69,) hinge velocities (rad/s).
         floor_contact: (24,) whether each body touches the floor.
+        joint_torque: (69,) actuator torques of the last physics substep (N m), e.g. for
+            PHC's power penalty sum |tau * qdot|.
 
     """
 
@@ -52,6 +54,7 @@ class HumanoidStateArrays:
     joint_pos: np.ndarray
     joint_vel: np.ndarray
     floor_contact: np.ndarray
+    joint_torque: np.ndarray
 
     @property
     def root_pos(self) -> np.ndarray:
@@ -132,6 +135,10 @@ class HumanoidAccessor:
         """Hinge velocities (69,) (rad/s)."""
         return self.data.qvel[self.hinge_dof_adr].copy()
 
+    def joint_torque(self) -> np.ndarray:
+        """Actuator torques (69,) in HINGE_NAMES order (N m), as of the last forward pass."""
+        return self.data.actuator_force[self.actuator_ids].copy()
+
     def root_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Root (position (3,) m, quaternion (4,) wxyz) from qpos."""
         q = self.data.qpos[self.root_qpos_adr:self.root_qpos_adr + 7]
@@ -167,7 +174,8 @@ class HumanoidAccessor:
         return HumanoidStateArrays(
             time=float(self.data.time), body_pos=self.body_pos(), body_quat=self.body_quat(),
             body_lin_vel=lin, body_ang_vel=ang, joint_pos=self.joint_pos(),
-            joint_vel=self.joint_vel(), floor_contact=self.floor_contacts())
+            joint_vel=self.joint_vel(), floor_contact=self.floor_contacts(),
+            joint_torque=self.joint_torque())
 
     # --- writing --------------------------------------------------------------------------
     def set_pose(self, root_pos: np.ndarray, root_quat: np.ndarray,

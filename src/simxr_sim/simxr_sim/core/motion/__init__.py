@@ -1,4 +1,5 @@
-"""The motion library: one motion format, kinematics, importers, cleanup and a generator.
+"""
+The motion library: one motion format, kinematics, importers, cleanup and a generator.
 
 Typical use::
 

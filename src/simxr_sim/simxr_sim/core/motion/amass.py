@@ -1,4 +1,5 @@
-"""AMASS / SMPL(-H, -X) ``.npz`` import.
+"""
+AMASS / SMPL(-H, -X) ``.npz`` import.
 
 Conventions: the AMASS world is Z up; SMPL's canonical body frame is Y up (x = the subject's
 left, y up, z forward); the humanoid's rest frame is REP-103 (x forward, y left, z up), so
@@ -17,13 +18,14 @@ neutral shape's ``J0`` is used (``betas`` are kept in the metadata only).
 from __future__ import annotations
 
 from pathlib import Path
+import zipfile
 
 import numpy as np
 
-from ..humanoid import smpl
 from .errors import AmassError
 from .motion import ground_align, Motion
 from .rotations import axis_angle_to_mat, mat_to_quat
+from ..humanoid import smpl
 
 P = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 # The neutral SMPL pelvis joint in the SMPL (Y-up) frame.
@@ -68,7 +70,7 @@ def load_amass(path: str | Path, ground: bool = True, height_scale: float = 1.0)
         raise AmassError(f'AMASS file {path} does not exist')
     try:
         data = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as e:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
         raise AmassError(f'{path} is not a readable .npz: {e}') from e
     with data:
         files = set(data.files)
@@ -83,7 +85,7 @@ def load_amass(path: str | Path, ground: bool = True, height_scale: float = 1.0)
             rate = np.asarray(data[rate_key])
             betas = data['betas'] if 'betas' in files else np.zeros(0)
             gender = str(data['gender']) if 'gender' in files else ''
-        except ValueError as e:
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as e:
             raise AmassError(f'{path}: cannot read arrays without pickle ({e})') from e
     if rate.size != 1 or not np.issubdtype(rate.dtype, np.number) or not float(rate) > 0:
         raise AmassError(f'{path}: {rate_key} must be one positive number, got {rate!r}')

@@ -1,4 +1,5 @@
-"""A general BVH reader and writer, and forward kinematics of the source skeleton.
+"""
+A general BVH reader and writer, and forward kinematics of the source skeleton.
 
 Semantics: a joint's local translation is its ``OFFSET`` unless it has position channels,
 which then replace the matching offset components (as Bandai and most exporters write them).
@@ -35,7 +36,8 @@ class BvhJoint:
 
 @dataclasses.dataclass(frozen=True)
 class Bvh:
-    """A parsed BVH file: joints in file order (parents before children) and channel data.
+    """
+    A parsed BVH file: joints in file order (parents before children) and channel data.
 
     ``frames`` is (T, C) with C = the total channel count, in joint order.
     """
@@ -46,12 +48,13 @@ class Bvh:
 
     @property
     def fps(self) -> float:
-        """Frames per second."""
-        return 1.0 / self.frame_time
+        """Frames per second, snapped to a whole number when within 0.01 (0.0333333 -> 30)."""
+        f = 1.0 / self.frame_time
+        return float(round(f)) if abs(f - round(f)) < 1e-2 else f
 
     @property
     def num_frames(self) -> int:
-        """Number of frames."""
+        """Return the number of frames."""
         return int(self.frames.shape[0])
 
     @property
@@ -60,14 +63,14 @@ class Bvh:
         return tuple(j.name for j in self.joints)
 
     def index(self, name: str) -> int:
-        """Index of a joint by name."""
+        """Return the index of a joint by name."""
         try:
             return self.names.index(name)
         except ValueError:
             raise KeyError(f'no joint {name!r} in the BVH; joints: {", ".join(self.names)}')
 
     def channel_slices(self) -> list[slice]:
-        """The columns of ``frames`` that belong to each joint."""
+        """Return the columns of ``frames`` that belong to each joint."""
         out, start = [], 0
         for j in self.joints:
             out.append(slice(start, start + len(j.channels)))
@@ -126,7 +129,7 @@ class _Tokens:
         line = self.items[min(self.pos, len(self.items) - 1)][1] if self.items else 0
         return BvhError(f'{self.path}:{line}: {msg}')
 
-    def next(self, what: str) -> str:
+    def take(self, what: str) -> str:
         if self.pos >= len(self.items):
             raise BvhError(f'{self.path}: file ends inside the HIERARCHY, expected {what}')
         tok = self.items[self.pos][0]
@@ -134,13 +137,13 @@ class _Tokens:
         return tok
 
     def expect(self, word: str) -> None:
-        tok = self.next(repr(word))
+        tok = self.take(repr(word))
         if tok.upper() != word.upper():
             self.pos -= 1
             raise self.error(f'expected {word!r}, found {tok!r}')
 
     def number(self, what: str) -> float:
-        tok = self.next(what)
+        tok = self.take(what)
         try:
             return float(tok)
         except ValueError:
@@ -155,16 +158,16 @@ def _parse_joint(tok: _Tokens, joints: list[BvhJoint], name: str, parent: int) -
     index = len(joints)
     joints.append(BvhJoint(name, parent, offset))  # channels filled in below
     channels: tuple[str, ...] = ()
-    word = tok.next('CHANNELS, JOINT, End Site or }')
+    word = tok.take('CHANNELS, JOINT, End Site or }')
     if word.upper() == 'CHANNELS':
-        count_tok = tok.next('a channel count')
+        count_tok = tok.take('a channel count')
         if not re.fullmatch(r'\d+', count_tok):
             tok.pos -= 1
             raise tok.error(f'CHANNELS of {name} needs a count, found {count_tok!r}')
         count = int(count_tok)
         names = []
         for _ in range(count):
-            c = tok.next(f'{count} channel names for {name}')
+            c = tok.take(f'{count} channel names for {name}')
             if c.lower() not in _CHANNEL_LOOKUP:
                 tok.pos -= 1
                 raise tok.error(
@@ -174,11 +177,11 @@ def _parse_joint(tok: _Tokens, joints: list[BvhJoint], name: str, parent: int) -
         if len(set(names)) != len(names):
             raise tok.error(f'joint {name} repeats a channel: {names}')
         channels = tuple(names)
-        word = tok.next('JOINT, End Site or }')
+        word = tok.take('JOINT, End Site or }')
     joints[index] = BvhJoint(name, parent, offset, channels)
     while word != '}':
         if word.upper() == 'JOINT':
-            child = tok.next('a joint name')
+            child = tok.take('a joint name')
             _parse_joint(tok, joints, child, index)
         elif word.upper() == 'END':
             tok.expect('Site')
@@ -190,7 +193,7 @@ def _parse_joint(tok: _Tokens, joints: list[BvhJoint], name: str, parent: int) -
         else:
             tok.pos -= 1
             raise tok.error(f'unexpected {word!r} in joint {name}')
-        word = tok.next('JOINT, End Site or }')
+        word = tok.take('JOINT, End Site or }')
 
 
 def parse_bvh(text: str, path: str = '<bvh>') -> Bvh:
@@ -206,7 +209,7 @@ def parse_bvh(text: str, path: str = '<bvh>') -> Bvh:
     tok.items = [(w, n + 1) for w, n in tok.items]
     joints: list[BvhJoint] = []
     tok.expect('ROOT')
-    _parse_joint(tok, joints, tok.next('the root name'), -1)
+    _parse_joint(tok, joints, tok.take('the root name'), -1)
     if tok.pos < len(tok.items):
         raise tok.error(f'unexpected {tok.items[tok.pos][0]!r} after the root joint')
     if not any(j.channels for j in joints):

@@ -13,9 +13,10 @@ from .rotations import mat_to_quat, quat_slerp
 
 @dataclasses.dataclass(frozen=True)
 class FootSkateConfig:
-    """Options of :func:`reduce_foot_skate`.
+    """
+    Options of :func:`reduce_foot_skate`.
 
-    Attributes:
+    Fields:
         contact_height: a foot is planted while its lowest point is below this (m) ...
         contact_speed: ... and its ankle moves slower than this horizontally (m/s).
         min_frames: shorter contact runs are ignored.
@@ -50,7 +51,8 @@ def _ramp(mask: np.ndarray, width: int) -> np.ndarray:
 
 
 def reduce_foot_skate(motion: Motion, config: FootSkateConfig = FootSkateConfig()) -> Motion:
-    """Pin planted ankles in place (and lift penetrating feet) by re-solving the legs.
+    """
+    Pin planted ankles in place (and lift penetrating feet) by re-solving the legs.
 
     During each contact run the ankle's horizontal position is held at the run's mean; its
     height is raised where the foot would go below the floor; hip, knee and ankle rotations are
@@ -95,4 +97,3 @@ def reduce_foot_skate(motion: Motion, config: FootSkateConfig = FootSkateConfig(
         for body, loc in ((hip, h_loc), (knee, k_loc), (ankle, a_loc)):
             quats[sel, body] = quat_slerp(quats[sel, body], mat_to_quat(loc), w)
     return dataclasses.replace(motion, local_quats=quats)
-

@@ -6,12 +6,12 @@ from typing import Mapping
 
 import numpy as np
 
-from ..humanoid import smpl
 from .bvh import Bvh, BvhJoint, mat_to_euler
 from .errors import MotionError
 from .motion import Motion, PARENTS
 from .retarget import UNITS, YUP_TO_ZUP
 from .rotations import quat_to_mat
+from ..humanoid import smpl
 
 # End Sites given to the leaf bodies (m, Z up, in the body's rest frame).
 _END_SITES = {'Head': (0.0, 0.0, 0.1), 'L_Toe': (0.05, 0.0, 0.0), 'R_Toe': (0.05, 0.0, 0.0),
@@ -22,9 +22,10 @@ def motion_to_bvh(motion: Motion, order: str = 'ZXY', channels: int = 6, up: str
                   units: str = 'm', names: Mapping[str, str] | None = None,
                   bone_scale: np.ndarray | None = None,
                   frame_rotations: np.ndarray | None = None) -> Bvh:
-    """A BVH of ``motion`` on the SMPL skeleton.
+    """
+    Write ``motion`` as a BVH of the SMPL skeleton.
 
-    Args:
+    Inputs:
         motion: the motion.
         order: rotation channel order, e.g. 'ZXY' or 'XYZ'.
         channels: 6 (positions and rotations on every joint) or 3 (rotations only, except the

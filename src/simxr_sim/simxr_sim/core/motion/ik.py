@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..humanoid import smpl
 from .rotations import frame_from_vectors, rot_y
+from ..humanoid import smpl
 
 _FORWARD = np.array([1.0, 0.0, 0.0])
 
@@ -20,7 +20,8 @@ def leg_indices(side: str) -> tuple[int, int, int, int]:
 def solve_leg(pelvis_pos: np.ndarray, pelvis_rot: np.ndarray, side: str,
               ankle_target: np.ndarray, pole: np.ndarray, ankle_rot: np.ndarray,
               height_scale: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Local rotations (T, 3, 3) of hip, knee and ankle reaching ``ankle_target`` (T, 3).
+    """
+    Local rotations (T, 3, 3) of hip, knee and ankle reaching ``ankle_target`` (T, 3).
 
     The knee bends only about its local y (flexion >= 0); ``pole`` (T, 3) is the world
     direction the thigh's forward axis should face; ``ankle_rot`` (T, 3, 3) is the wanted world

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 from pathlib import Path
+import zipfile
+
+import numpy as np
 
 from .amass import load_amass
 from .bvh import read_bvh
@@ -26,11 +29,10 @@ def detect_format(path: str | Path) -> str:
     if path.suffix.lower() == '.bvh':
         return 'bvh'
     if path.suffix.lower() == '.npz':
-        import numpy as np
         try:
             with np.load(path, allow_pickle=False) as data:
                 return 'npz' if 'format_version' in data.files else 'amass'
-        except (OSError, ValueError) as e:
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
             raise MotionError(f'{path} is not a readable .npz: {e}') from e
     raise MotionError(f'cannot tell the format of {path}; use .bvh or .npz or pass a format')
 

@@ -6,8 +6,8 @@ import dataclasses
 
 import numpy as np
 
-from ..humanoid import smpl
 from .motion import fk, foot_sole_heights, Motion
+from ..humanoid import smpl
 
 FOOT_SIDES = ('L', 'R')
 # Columns of foot_sole_heights per side: (ankle, toe).
@@ -16,9 +16,10 @@ _SIDE_COLS = {'L': (0, 2), 'R': (1, 3)}
 
 @dataclasses.dataclass(frozen=True)
 class FootStats:
-    """Per-foot contact and skating of a motion.
+    """
+    Per-foot contact and skating of a motion.
 
-    Attributes:
+    Fields:
         contact_fraction: side -> fraction of frames with the ankle or toe box in contact.
         skate_cm_per_frame: side -> mean horizontal slide of a contacting foot box between
             consecutive frames (both in contact), cm per frame.
@@ -83,9 +84,20 @@ def bone_direction_errors(motion: Motion, target_positions: np.ndarray,
 
 
 def root_relative_position_errors(motion: Motion, target_positions: np.ndarray,
-                                  bodies: list[int]) -> np.ndarray:
-    """Distances (T, len(bodies)) in metres between root-relative body positions."""
+                                  bodies: list[int], origin: str = 'root') -> np.ndarray:
+    """
+    Distances (T, len(bodies)) in metres between body positions relative to an origin.
+
+    ``origin``: 'root' (the pelvis body) or 'hips' (the midpoint of the two hip joints, the
+    same anatomical point on rigs whose root joint sits elsewhere).
+    """
     pos, _ = fk(motion)
-    p = pos[:, bodies] - pos[:, :1]
-    q = target_positions[:, bodies] - target_positions[:, :1]
-    return np.linalg.norm(p - q, axis=-1)
+    if origin == 'root':
+        o_p, o_q = pos[:, :1], target_positions[:, :1]
+    elif origin == 'hips':
+        hips = [smpl.body_index('L_Hip'), smpl.body_index('R_Hip')]
+        o_p = pos[:, hips].mean(axis=1, keepdims=True)
+        o_q = target_positions[:, hips].mean(axis=1, keepdims=True)
+    else:
+        raise ValueError(f'origin must be "root" or "hips", got {origin!r}')
+    return np.linalg.norm((pos[:, bodies] - o_p) - (target_positions[:, bodies] - o_q), axis=-1)

@@ -1,4 +1,5 @@
-"""The in-memory motion of the SMPL humanoid, its kinematics and its file format.
+"""
+The in-memory motion of the SMPL humanoid, its kinematics and its file format.
 
 A :class:`Motion` holds, per frame, the pelvis (root) position in the world (m, REP-103 Z up)
 and 24 local joint rotations as unit quaternions ``wxyz``: index 0 is the root's world
@@ -12,15 +13,16 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 from typing import Mapping
+import zipfile
 
 import numpy as np
 
-from ..humanoid import smpl
 from .errors import MotionError, MotionFormatError
 from .rotations import (
     euler_to_mat, mat_to_euler_xyz, mat_to_quat, quat_conj, quat_mul, quat_normalize,
     quat_slerp, quat_to_axis_angle, quat_to_mat,
 )
+from ..humanoid import smpl
 
 FORMAT_NAME = 'simxr_motion'
 FORMAT_VERSION = 1
@@ -29,13 +31,15 @@ PARENTS = np.array(smpl.PARENTS)
 FOOT_INDICES = tuple(smpl.body_index(n) for n in smpl.FOOT_BODIES)
 # Half extents (Z-up) of the four foot boxes, in FOOT_BODIES order.
 FOOT_HALF_EXTENTS = np.array([smpl.GEOMS[i][1] for i in FOOT_INDICES], dtype=np.float64)
+FOOT_BOX_CENTRES = np.array([smpl.BOX_CENTRES[n] for n in smpl.FOOT_BODIES], dtype=np.float64)
 
 
 @dataclasses.dataclass(frozen=True)
 class Motion:
-    """A motion of the SMPL humanoid; arrays are stored read-only as float64.
+    """
+    A motion of the SMPL humanoid; arrays are stored read-only as float64.
 
-    Attributes:
+    Fields:
         root_trans: (T, 3) pelvis position in the world, m, Z up.
         local_quats: (T, 24, 4) unit quaternions wxyz; [:, 0] is the root's world rotation.
         fps: frames per second (> 0).
@@ -87,7 +91,7 @@ class Motion:
 
     @property
     def num_frames(self) -> int:
-        """Number of frames T."""
+        """Return the number of frames T."""
         return int(self.root_trans.shape[0])
 
     @property
@@ -100,7 +104,7 @@ class Motion:
         """Seconds from the first to the last frame."""
         return (self.num_frames - 1) / self.fps
 
-    def slice(self, start: int, stop: int | None = None) -> Motion:
+    def frames(self, start: int, stop: int | None = None) -> Motion:
         """Frames ``start:stop`` as a new motion."""
         sl = slice(start, stop)
         if len(range(self.num_frames)[sl]) < 1:
@@ -136,7 +140,8 @@ def fk(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
 
 
 def quats_to_hinges(local_quats: np.ndarray) -> np.ndarray:
-    """Hinge angles (..., 69) (intrinsic XYZ per body, bodies 1..23) of local quats (..., 24, 4).
+    """
+    Hinge angles (..., 69) (intrinsic XYZ per body, bodies 1..23) of local quats (..., 24, 4).
 
     Of the two XYZ solutions per body the one smaller relative to the joint's range is taken.
     """
@@ -164,7 +169,7 @@ def resample(motion: Motion, fps: float) -> Motion:
         raise MotionError(f'target fps must be positive, got {fps!r}')
     if motion.num_frames == 1 or abs(fps - motion.fps) < 1e-9:
         return dataclasses.replace(motion, fps=fps)
-    n = int(np.floor(motion.duration * fps + 1e-6)) + 1
+    n = int(np.floor(motion.duration * fps + 1e-4)) + 1
     src_t = np.arange(n) * (motion.fps / fps)
     i0 = np.clip(np.floor(src_t).astype(int), 0, motion.num_frames - 1)
     i1 = np.minimum(i0 + 1, motion.num_frames - 1)
@@ -175,7 +180,8 @@ def resample(motion: Motion, fps: float) -> Motion:
 
 
 def _rotation_rate(rot: np.ndarray, dt: float, world: bool = True) -> np.ndarray:
-    """Angular velocity (T, ..., 3) of rotation matrices (T, ..., 3, 3), central differences.
+    """
+    Angular velocity (T, ..., 3) of rotation matrices (T, ..., 3, 3), central differences.
 
     ``world``: the velocity in the fixed frame (from ``R[t+1] R[t-1]^T``); otherwise in the
     moving frame (``R[t-1]^T R[t+1]``).
@@ -197,7 +203,8 @@ def _rotation_rate(rot: np.ndarray, dt: float, world: bool = True) -> np.ndarray
 
 
 def velocities(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
-    """Body linear (T, 24, 3) m/s and angular (T, 24, 3) rad/s velocities, world frame.
+    """
+    Body linear (T, 24, 3) m/s and angular (T, 24, 3) rad/s velocities, world frame.
 
     Central finite differences in the interior, one-sided at the ends.
     """
@@ -221,7 +228,8 @@ def hinge_velocities(motion: Motion) -> np.ndarray:
 
 
 def qpos(motion: Motion) -> np.ndarray:
-    """MuJoCo ``qpos`` rows (T, 7 + 69): free joint (pelvis xyz, quat wxyz) then the hinges.
+    """
+    Return MuJoCo ``qpos`` rows (T, 7 + 69): free joint (pelvis xyz, quat wxyz) then the hinges.
 
     Hinges are in ``smpl.HINGE_NAMES`` order (bodies 1..23, axes x, y, z).
     """
@@ -230,7 +238,8 @@ def qpos(motion: Motion) -> np.ndarray:
 
 
 def qvel(motion: Motion) -> np.ndarray:
-    """MuJoCo ``qvel`` rows (T, 6 + 69) matching :func:`qpos`.
+    """
+    Return MuJoCo ``qvel`` rows (T, 6 + 69) matching :func:`qpos`.
 
     Root linear velocity (world frame), root angular velocity (pelvis frame, MuJoCo's
     free-joint convention), then the hinge velocities.
@@ -247,26 +256,30 @@ def sim_state(motion: Motion, frame: int) -> tuple[np.ndarray, np.ndarray]:
     if not -motion.num_frames <= frame < motion.num_frames:
         raise MotionError(f'frame {frame} out of range for {motion.num_frames} frames')
     lo = max(0, frame % motion.num_frames - 1)
-    window = motion.slice(lo, min(motion.num_frames, lo + 3))
+    window = motion.frames(lo, min(motion.num_frames, lo + 3))
     k = frame % motion.num_frames - lo
     return qpos(window)[k], qvel(window)[k]
 
 
 def foot_sole_heights(pos: np.ndarray, rot: np.ndarray,
                       height_scale: float = 1.0) -> np.ndarray:
-    """Lowest point (T, 4) of each foot box (``smpl.FOOT_BODIES`` order), m above z = 0.
+    """
+    Lowest point (T, 4) of each foot box (``smpl.FOOT_BODIES`` order), m above z = 0.
 
-    The boxes are approximated as centred on their body origin: the lowest corner of a box
-    with half extents h rotated by R lies ``sum_k |R[2, k]| h_k`` below the centre.
+    Each box is centred at ``smpl.BOX_CENTRES`` in its body frame; the lowest corner of a box
+    with half extents h rotated by R lies ``sum_k |R[2, k]| h_k`` below its centre.
     """
     idx = list(FOOT_INDICES)
     r = rot[:, idx]
+    centre = pos[:, idx, 2] + np.einsum('tbk,bk->tb', r[:, :, 2, :],
+                                        FOOT_BOX_CENTRES * height_scale)
     drop = np.sum(np.abs(r[:, :, 2, :]) * FOOT_HALF_EXTENTS * height_scale, axis=-1)
-    return pos[:, idx, 2] - drop
+    return centre - drop
 
 
 def ground_align(motion: Motion, percentile: float = 0.0) -> Motion:
-    """Shift the motion vertically so the lowest foot point (over the clip) is on z = 0.
+    """
+    Shift the motion vertically so the lowest foot point (over the clip) is on z = 0.
 
     ``percentile`` > 0 uses that percentile of the per-frame lowest foot point instead of the
     minimum (robust to a few bad frames, at the cost of some penetration).
@@ -318,7 +331,7 @@ def load(path: str | Path) -> Motion:
         raise MotionFormatError(f'motion file {path} does not exist')
     try:
         data = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as e:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
         raise MotionFormatError(f'{path} is not a readable .npz file: {e}') from e
     with data:
         try:
@@ -329,7 +342,7 @@ def load(path: str | Path) -> Motion:
                     f'{path} lacks {", ".join(missing)}; is it a simxr motion file? '
                     'Convert sources with `simxr motion import`.')
             arrays = {k: data[k] for k in _REQUIRED}
-        except (OSError, ValueError, EOFError) as e:
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
             if isinstance(e, MotionFormatError):
                 raise
             raise MotionFormatError(f'{path} is corrupt: {e}') from e
@@ -357,7 +370,7 @@ def load(path: str | Path) -> Motion:
 
 def rest_motion(num_frames: int = 1, fps: float = 30.0, height: float | None = None,
                 height_scale: float = 1.0) -> Motion:
-    """The rest T-pose, standing on the floor (``height`` = pelvis height, or auto)."""
+    """Return the rest T-pose, standing on the floor (``height`` = pelvis height, or auto)."""
     quats = np.zeros((num_frames, NUM_BODIES, 4))
     quats[..., 0] = 1.0
     trans = np.zeros((num_frames, 3))

@@ -1,4 +1,5 @@
-"""A small, seeded procedural motion generator, so the project runs without mocap data.
+"""
+A small, seeded procedural motion generator, so the project runs without mocap data.
 
 Honest and simple: the pelvis follows a smooth path; footprints are laid along it and each
 foot stays on its footprint during stance (swing feet travel between footprints on a low
@@ -17,12 +18,12 @@ import dataclasses
 
 import numpy as np
 
-from ..humanoid import smpl
 from .errors import MotionError
 from .ik import solve_leg
 from .motion import ground_align, Motion
 from .retarget import smpl_rest_positions
 from .rotations import mat_to_quat, rot_x, rot_y, rot_z
+from ..humanoid import smpl
 
 KINDS = ('stand', 'walk', 'turn', 'wave', 'reach', 'squat', 'step')
 B = smpl.body_index
@@ -30,9 +31,10 @@ B = smpl.body_index
 
 @dataclasses.dataclass(frozen=True)
 class ProceduralConfig:
-    """What to generate.
+    """
+    What to generate.
 
-    Attributes:
+    Fields:
         kind: one of ``KINDS``.
         duration: seconds (> 0).
         fps: frames per second.
@@ -75,7 +77,10 @@ def _constants(hs: float) -> dict[str, float]:
     off = smpl.OFFSETS * hs
     rest = smpl_rest_positions(hs)
     toe = B('L_Toe')
-    ankle_z = -off[toe, 2] + smpl.GEOMS[toe][1][2] * hs  # toe box flat on the floor
+    # Ankle height with the foot flat: the lower of the ankle and toe box bottoms on z = 0.
+    ankle_bottom = smpl.BOX_CENTRES['L_Ankle'][2] - smpl.GEOMS[B('L_Ankle')][1][2]
+    toe_bottom = off[toe, 2] / hs + smpl.BOX_CENTRES['L_Toe'][2] - smpl.GEOMS[toe][1][2]
+    ankle_z = -min(ankle_bottom, toe_bottom) * hs
     leg = float(np.linalg.norm(off[B('L_Knee')]) + np.linalg.norm(off[B('L_Ankle')]))
     hip_below = -float(off[B('L_Hip'), 2])
     stand = ankle_z - float(rest[B('L_Ankle'), 2])
@@ -197,8 +202,10 @@ def _plan(cfg: ProceduralConfig, rng: np.random.Generator, c: dict[str, float]) 
             for side, sign in (('L', 1.0), ('R', -1.0)):
                 if side == 'L' and not left or side == 'R' and not (both or not left):
                     continue
-                plan.local[f'{side}_Shoulder'] = rot_x(sign * (-1.25 + up * 1.75))
-                plan.local[f'{side}_Elbow'] = rot_x(sign * up * (1.2 + 0.35 * wave))
+                # Raise in the frontal plane, turn the upper arm out, flex the elbow up.
+                plan.local[f'{side}_Shoulder'] = rot_x(sign * (-1.25 + up * 1.75)) @ rot_y(
+                    -sign * up * np.pi / 2)
+                plan.local[f'{side}_Elbow'] = rot_z(-sign * (0.25 + up * (0.95 + 0.35 * wave)))
         elif kind == 'reach':
             f_r = rng.uniform(0.25, 0.4)
             reach = 0.5 - 0.5 * np.cos(2 * np.pi * f_r * t)

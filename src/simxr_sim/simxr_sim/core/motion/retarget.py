@@ -1,4 +1,5 @@
-"""Retargeting a BVH skeleton's motion onto the SMPL humanoid by bone directions.
+"""
+Retargeting a BVH skeleton's motion onto the SMPL humanoid by bone directions.
 
 The source is posed by its own forward kinematics; every SMPL body then gets the world
 rotation that points its rest bone (towards its main child) along the matching source bone,
@@ -17,13 +18,14 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..humanoid import smpl
 from .bvh import Bvh
 from .errors import RetargetError
 from .motion import ground_align, Motion, PARENTS
 from .rotations import (
-    frame_from_vectors, mat_to_quat, project_to_so3, rotation_between,
+    axis_angle_to_mat, frame_from_vectors, mat_to_quat, project_to_so3, quat_slerp, quat_to_mat,
+    rotation_between,
 )
+from ..humanoid import smpl
 
 B = smpl.body_index
 # The child whose direction defines each body's main bone (None: a leaf).
@@ -87,9 +89,10 @@ YUP_TO_ZUP = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 
 @dataclasses.dataclass(frozen=True)
 class RetargetConfig:
-    """Options of BVH retargeting.
+    """
+    Options of BVH retargeting.
 
-    Attributes:
+    Fields:
         joint_map: 'auto' (the shipped map that matches most bodies), 'bandai', 'generic',
             'smpl'; or pass an explicit map to :func:`retarget_bvh`.
         units: 'auto' (from the leg length: < 3 m, < 45 inch, < 300 cm, else mm), 'm', 'cm',
@@ -114,7 +117,8 @@ class RetargetConfig:
 
 @dataclasses.dataclass(frozen=True)
 class RetargetResult:
-    """A retargeted motion and what it was computed from (for metrics).
+    """
+    A retargeted motion and what it was computed from (for metrics).
 
     ``source_positions`` (T, 24, 3) are the source joints (and chain-interpolated points) that
     each SMPL body was aimed at, in metres, Z up, scaled by ``scale`` and shifted like the
@@ -337,6 +341,7 @@ def _solve_world_rotations(aim: np.ndarray, mapped: np.ndarray, src_rot: np.ndar
     names = smpl.BODY_NAMES
     world = np.broadcast_to(np.eye(3), (t, smpl.NUM_BODIES, 3, 3)).copy()
     calib: dict[int, np.ndarray] = {}
+    hinge: dict[str, np.ndarray | None] = {}
 
     def vec(a: str, b: str) -> tuple[np.ndarray, np.ndarray] | None:
         """Aimed and rest vectors from body a to body b (None if not available)."""
@@ -378,15 +383,18 @@ def _solve_world_rotations(aim: np.ndarray, mapped: np.ndarray, src_rot: np.ndar
             else:
                 sec = sh_line
             world[:, i] = frame_align(prim, sec)
-        elif prim is not None and mapped[i]:
-            # Limb with its own source joint: twist from the source rotation, calibrated
-            # against the minimal rotation from the parent's frame.
+        elif name in _HINGE_CHILDREN and hinge.get(name) is not None and prim is not None:
+            # Knees and elbows: the hinge angle found with the parent's twist, then the
+            # smallest correction onto the aimed direction.
             d, u0 = prim
-            swing = rotation_between(np.einsum('tij,tj->ti', parent_rot, u0), d) @ parent_rot
-            r_src = src_rot[:, src_idx[name]]
-            m = _mean_rotation(np.swapaxes(r_src, -1, -2) @ swing)
-            guess = r_src @ m
+            axis = np.array(_HINGES[_HINGE_CHILDREN[name]][2])
+            guess = parent_rot @ axis_angle_to_mat(hinge[name][:, None] * axis)
             world[:, i] = rotation_between(np.einsum('tij,tj->ti', guess, u0), d) @ guess
+        elif prim is not None and mapped[i]:
+            world[:, i], alpha = _limb_rotation(
+                name, prim, parent_rot, src_rot[:, src_idx[name]], vec)
+            if name in _HINGES:
+                hinge[_HINGES[name][0]] = alpha
         elif prim is not None:
             d, u0 = prim
             world[:, i] = rotation_between(
@@ -402,3 +410,72 @@ def _solve_world_rotations(aim: np.ndarray, mapped: np.ndarray, src_rot: np.ndar
         else:
             world[:, i] = parent_rot
     return world
+
+
+# Limb roots whose twist comes from the plane of the bend below them, with the hinge of
+# that bend: (child, grandchild, hinge axis in the child's frame, sign of flexion).
+_HINGES = {
+    'L_Hip': ('L_Knee', 'L_Ankle', (0.0, 1.0, 0.0), 1.0),
+    'R_Hip': ('R_Knee', 'R_Ankle', (0.0, 1.0, 0.0), 1.0),
+    'L_Shoulder': ('L_Elbow', 'L_Wrist', (0.0, 0.0, 1.0), -1.0),
+    'R_Shoulder': ('R_Elbow', 'R_Wrist', (0.0, 0.0, 1.0), 1.0),
+}
+_HINGE_CHILDREN = {v[0]: k for k, v in _HINGES.items()}
+_BENT = np.sin(np.radians(25.0))
+
+
+def _hinge_angle(a: np.ndarray, b: np.ndarray, h: np.ndarray, sign: float,
+                 cos_target: np.ndarray) -> np.ndarray:
+    """Angles alpha (T,) with angle(a, R_h(alpha) b) = acos(cos_target), flexion side."""
+    b_par = (b @ h) * h
+    b_perp = b - b_par
+    c = a @ b_par
+    p = a @ b_perp
+    q = a @ np.cross(h, b)
+    rho = max(float(np.hypot(p, q)), 1e-12)
+    phi = np.arctan2(q, p)
+    want = np.linalg.norm(a) * np.linalg.norm(b) * cos_target
+    return phi + sign * np.arccos(np.clip((want - c) / rho, -1.0, 1.0))
+
+
+def _limb_rotation(name: str, prim: tuple[np.ndarray, np.ndarray], parent_rot: np.ndarray,
+                   r_src: np.ndarray, vec) -> tuple[np.ndarray, np.ndarray | None]:
+    """
+    World rotation of a limb body whose bone direction is ``prim`` (aimed, rest).
+
+    Twist: from the bend plane of the next joint, treated as a hinge, where it is bent
+    (hips, shoulders); else from the source joint's own rotation through a constant
+    calibration, estimated on the bent frames (or, failing those, near the rest direction).
+    Also returns the hinge angle of the next joint (or None).
+    """
+    d, u0 = prim
+    t = d.shape[0]
+    u0 = u0[0]
+    rest_dir = np.einsum('tij,j->ti', parent_rot, u0)
+    swing = rotation_between(rest_dir, d) @ parent_rot
+    plane, alpha = None, None
+    weight = np.zeros(t)
+    if name in _HINGES:
+        child, grand, axis, sign = _HINGES[name]
+        lower = vec(child, grand)
+        if lower is not None:
+            h = np.array(axis)
+            b = lower[1][0]
+            cos = np.sum(_unit(d) * _unit(lower[0]), axis=-1)
+            alpha = _hinge_angle(u0, b, h, sign, cos)
+            bent_rest = np.einsum('tij,j->ti', axis_angle_to_mat(alpha[:, None] * h), b)
+            dst = frame_from_vectors(d, lower[0])
+            src = frame_from_vectors(np.broadcast_to(u0, d.shape), bent_rest)
+            plane = dst @ np.swapaxes(src, -1, -2)
+            weight = np.clip(np.abs(np.sin(alpha)) / _BENT, 0.0, 1.0)
+    if plane is not None and weight.sum() > 1.0:
+        ref, w = plane, weight
+    else:
+        cos = np.sum(_unit(rest_dir) * _unit(d), axis=-1)
+        ref, w = swing, np.exp(-(1.0 - np.clip(cos, -1.0, 1.0)) / 0.15) + 1e-3
+    m = _mean_rotation(w[:, None, None] * (np.swapaxes(r_src, -1, -2) @ ref))
+    guess = r_src @ m
+    out = rotation_between(np.einsum('tij,j->ti', guess, u0), d) @ guess
+    if plane is not None:
+        out = quat_to_mat(quat_slerp(mat_to_quat(out), mat_to_quat(plane), weight[:, None]))
+    return out, alpha

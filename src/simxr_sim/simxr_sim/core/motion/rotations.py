@@ -1,4 +1,5 @@
-"""Batched rotation helpers in numpy: quaternions are ``wxyz`` unit quaternions.
+"""
+Batched rotation helpers in numpy: quaternions are ``wxyz`` unit quaternions.
 
 Every function accepts arrays with arbitrary leading (batch) dimensions.
 """
@@ -48,7 +49,7 @@ def quat_to_mat(q: np.ndarray) -> np.ndarray:
 
 
 def mat_to_quat(m: np.ndarray) -> np.ndarray:
-    """Unit quaternions (w >= 0) of rotation matrices (..., 3, 3), Shepperd's method."""
+    """Convert rotation matrices (..., 3, 3) to unit quaternions (w >= 0), Shepperd's method."""
     m = np.asarray(m, dtype=np.float64)
     shape = m.shape[:-2]
     m = m.reshape(-1, 3, 3)
@@ -87,7 +88,7 @@ def axis_angle_to_quat(v: np.ndarray) -> np.ndarray:
 
 
 def quat_to_axis_angle(q: np.ndarray) -> np.ndarray:
-    """Unit quaternions (..., 4) to rotation vectors (..., 3), angle in [0, pi]."""
+    """Convert unit quaternions (..., 4) to rotation vectors (..., 3), angle in [0, pi]."""
     q = quat_normalize(q)
     q = np.where(q[..., :1] < 0, -q, q)
     s = np.linalg.norm(q[..., 1:], axis=-1, keepdims=True)
@@ -142,7 +143,8 @@ def euler_to_mat(angles: np.ndarray, order: str) -> np.ndarray:
 
 
 def mat_to_euler_xyz(m: np.ndarray, ranges: np.ndarray | None = None) -> np.ndarray:
-    """Intrinsic XYZ angles (..., 3) with ``m = Rx(a) @ Ry(b) @ Rz(c)``.
+    """
+    Intrinsic XYZ angles (..., 3) with ``m = Rx(a) @ Ry(b) @ Rz(c)``.
 
     Of the two solutions, the one with the smaller norm is returned, measured in units of
     ``ranges`` (..., 3) (half-ranges per axis) when given: so a knee bent past 90 degrees about

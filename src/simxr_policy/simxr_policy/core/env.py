@@ -1,0 +1,286 @@
+"""
+The imitation training environment: N humanoids in batch following reference motions.
+
+Each environment follows one reference track of a ``MotionLibrary``. A tick:
+
+1. the action (N, 69) becomes PD targets: ``residual``: reference hinge angles of the next
+   frame + ``residual_scale * a`` (a = 0 is the PD-only baseline); ``absolute``: PHC's
+   ``scale * a`` with ``scale = min(1.2 * max |limit|, pi)`` per 3-DoF joint;
+2. ``BatchPhysics`` runs one control tick for every environment;
+3. reward terms and termination are computed against the reference frame of the new tick;
+4. finished environments are reset (``auto_reset``) at a random frame of a motion drawn from
+   the sampler, with the reference pose *and velocities*, and the observation for the next
+   frame of the reference is returned.
+
+Episodes terminate on reference distance or divergence and are truncated at the motion's
+last frame or after ``max_episode_ticks``; for truncated environments ``final_obs`` holds
+the observation before the reset, to bootstrap the value from.
+
+No force other than the PD actuators acts on the humanoid: this environment has no
+non-physical training aid (no root support, no residual force).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from simxr_policy.core import observations as obs_lib, reward as reward_lib, termination
+from simxr_policy.core.sampler import HardNegativeSampler
+from simxr_policy.errors import PolicyConfigError
+from simxr_sim.core.batch import BatchPhysics
+from simxr_sim.core.humanoid import smpl
+from simxr_sim.core.humanoid.accessors import HumanoidStateArrays
+from simxr_sim.core.humanoid.model import HumanoidConfig
+from simxr_sim.core.motion.rotations import quat_to_mat
+from simxr_sim.core.reference import MotionLibrary, ReferenceTrack
+
+ACTION_MODES = ('residual', 'absolute')
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """
+    Settings of the imitation environment.
+
+    Fields:
+        num_envs: environments stepped in batch.
+        num_workers: physics worker processes (0: the CPU count; 1: in this process).
+        max_distance: termination distance of any body from the reference (m).
+        max_episode_ticks: tick budget of an episode (None: until the motion ends).
+        action_mode: 'residual' (over the reference pose) or 'absolute' (PHC).
+        residual_scale: rad per unit action in residual mode.
+        tracked_bodies: bodies in the goal (empty: all 24).
+        random_start: start episodes at a uniformly random frame (else frame 0).
+        humanoid: the model and integration settings.
+        reward: the reward terms.
+
+    """
+
+    num_envs: int = 64
+    num_workers: int = 0
+    max_distance: float = termination.TRAIN_DISTANCE
+    max_episode_ticks: int | None = 300
+    action_mode: str = 'residual'
+    residual_scale: float = 0.5
+    tracked_bodies: tuple[str, ...] = ()
+    random_start: bool = True
+    humanoid: HumanoidConfig = field(default_factory=HumanoidConfig)
+    reward: reward_lib.RewardConfig = field(default_factory=reward_lib.RewardConfig)
+
+    def __post_init__(self) -> None:
+        """Check sizes, the action mode and the body names."""
+        if self.num_envs < 1 or self.num_workers < 0:
+            raise PolicyConfigError(f'EnvConfig.num_envs = {self.num_envs} must be >= 1 and '
+                                    f'num_workers = {self.num_workers} >= 0')
+        if self.action_mode not in ACTION_MODES:
+            raise PolicyConfigError(f'EnvConfig.action_mode = {self.action_mode!r}; use one of '
+                                    f'{", ".join(ACTION_MODES)}')
+        if not self.max_distance > 0.0 or not self.residual_scale > 0.0:
+            raise PolicyConfigError('EnvConfig.max_distance and residual_scale must be > 0')
+        if self.max_episode_ticks is not None and self.max_episode_ticks < 1:
+            raise PolicyConfigError('EnvConfig.max_episode_ticks must be >= 1 or None')
+        unknown = [b for b in self.tracked_bodies if b not in smpl.BODY_NAMES]
+        if unknown:
+            raise PolicyConfigError(f'EnvConfig.tracked_bodies has unknown bodies {unknown}; '
+                                    f'valid: {", ".join(smpl.BODY_NAMES)}')
+
+    @property
+    def tracked_indices(self) -> np.ndarray:
+        """SMPL indices of the tracked bodies."""
+        names = self.tracked_bodies or smpl.BODY_NAMES
+        return np.array([smpl.body_index(n) for n in names])
+
+    @property
+    def obs_size(self) -> int:
+        """Size of one observation."""
+        return obs_lib.observation_size(len(self.tracked_indices))
+
+
+def absolute_action_scale() -> np.ndarray:
+    """PHC's per-hinge action scale (69,): min(1.2 * max |limit| of the joint, pi)."""
+    per_joint = np.minimum(1.2 * smpl.JOINT_RANGES.max(axis=1), np.pi)
+    return np.repeat(per_joint, smpl.HINGES_PER_BODY)
+
+
+class _TrackArrays:
+    """A reference track's per-frame arrays, with rotation matrices precomputed."""
+
+    def __init__(self, track: ReferenceTrack) -> None:
+        self.track = track
+        self.num_frames = track.num_frames
+        self.pos = track.body_pos
+        self.rot = quat_to_mat(track.body_quat)
+        self.lin_vel = track.body_lin_vel
+        self.ang_vel = track.body_ang_vel
+        self.hinge = track.hinge_pos
+
+
+@dataclass
+class StepOutput:
+    """
+    Result of one batched tick (arrays with a leading (N,) axis).
+
+    Fields:
+        obs: observations for the next action (after resets, if any).
+        reward: total reward of the tick.
+        terms: reward terms by name.
+        terminated: the episode failed (reference distance or divergence).
+        truncated: the episode ended without failing (motion end or tick budget).
+        final_obs: observations before the reset, for truncated environments (else zeros).
+        distance: largest body distance from the reference after the tick (m).
+        motion: motion index the tick was taken on.
+
+    """
+
+    obs: np.ndarray
+    reward: np.ndarray
+    terms: dict[str, np.ndarray]
+    terminated: np.ndarray
+    truncated: np.ndarray
+    final_obs: np.ndarray
+    distance: np.ndarray
+    motion: np.ndarray
+
+
+def body_frame(state: HumanoidStateArrays) -> obs_lib.BodyFrame:
+    """Batched kinematics of a stacked ``BatchPhysics`` state."""
+    return obs_lib.BodyFrame(pos=state.body_pos, rot=quat_to_mat(state.body_quat),
+                             lin_vel=state.body_lin_vel, ang_vel=state.body_ang_vel)
+
+
+class ImitationEnv:
+    """Batched imitation environment over a motion library (see the module docstring)."""
+
+    def __init__(self, config: EnvConfig, library: MotionLibrary,
+                 sampler: HardNegativeSampler | None = None, auto_reset: bool = True) -> None:
+        """Start the physics workers; call ``reset_all`` (or ``reset``) before stepping."""
+        self.config = config
+        self.library = library
+        self.names = library.names
+        self.tracks = [_TrackArrays(library[n]) for n in self.names]
+        self.sampler = sampler or HardNegativeSampler(self.names)
+        if self.sampler.names != self.names:
+            raise PolicyConfigError('the sampler and the library list different motions')
+        self.auto_reset = auto_reset
+        n = config.num_envs
+        self.physics = BatchPhysics(n, config.humanoid, num_workers=config.num_workers or None)
+        self.motion = np.zeros(n, dtype=np.int64)
+        self.frame = np.zeros(n, dtype=np.int64)
+        self.ticks = np.zeros(n, dtype=np.int64)
+        self._abs_scale = absolute_action_scale()
+        self._bodies = config.tracked_indices
+        self.state = self.physics.read_state()
+
+    def close(self) -> None:
+        """Stop the physics workers."""
+        self.physics.close()
+
+    def __enter__(self) -> 'ImitationEnv':
+        """Use as a context manager that closes the workers."""
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Close the workers."""
+        self.close()
+
+    @property
+    def num_envs(self) -> int:
+        """Number of environments."""
+        return self.config.num_envs
+
+    # --- references -----------------------------------------------------------------------
+    def reference(self, frames: np.ndarray, motion: np.ndarray | None = None
+                  ) -> obs_lib.BodyFrame:
+        """Reference kinematics (N, ...) at ``frames`` (clamped to each motion's last)."""
+        motion = self.motion if motion is None else motion
+        out = {k: np.empty((len(motion), smpl.NUM_BODIES, 3)) for k in ('pos', 'lin', 'ang')}
+        rot = np.empty((len(motion), smpl.NUM_BODIES, 3, 3))
+        for m in np.unique(motion):
+            sel = motion == m
+            t = self.tracks[m]
+            f = np.minimum(frames[sel], t.num_frames - 1)
+            out['pos'][sel], rot[sel] = t.pos[f], t.rot[f]
+            out['lin'][sel], out['ang'][sel] = t.lin_vel[f], t.ang_vel[f]
+        return obs_lib.BodyFrame(pos=out['pos'], rot=rot, lin_vel=out['lin'],
+                                 ang_vel=out['ang'])
+
+    def reference_hinges(self, frames: np.ndarray) -> np.ndarray:
+        """Reference hinge angles (N, 69) at ``frames`` (clamped)."""
+        out = np.empty((self.num_envs, smpl.NUM_DOF))
+        for m in np.unique(self.motion):
+            sel = self.motion == m
+            t = self.tracks[m]
+            out[sel] = t.hinge[np.minimum(frames[sel], t.num_frames - 1)]
+        return out
+
+    # --- episodes -------------------------------------------------------------------------
+    def reset(self, env_ids: np.ndarray, motion: np.ndarray, frames: np.ndarray) -> None:
+        """Put environments ``env_ids`` on ``frames`` of motions ``motion`` (indices)."""
+        env_ids = np.asarray(env_ids, dtype=np.int64)
+        if len(env_ids) == 0:
+            return
+        starts = [self.tracks[m].track.reset_state(int(f)) for m, f in zip(motion, frames)]
+        stack = {k: np.stack([getattr(s, k) for s in starts]) for k in
+                 ('root_pos', 'root_quat', 'joint_pos', 'root_lin_vel', 'root_ang_vel',
+                  'joint_vel')}
+        self.physics.reset(env_ids, **stack)
+        self.motion[env_ids], self.frame[env_ids], self.ticks[env_ids] = motion, frames, 0
+
+    def sample_starts(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Draw ``n`` (motion, start frame) pairs from the sampler."""
+        motion = self.sampler.sample(rng, n)
+        if not self.config.random_start:
+            return motion, np.zeros(n, dtype=np.int64)
+        last = np.array([self.tracks[m].num_frames - 1 for m in motion])
+        frames = np.floor(rng.random(n) * np.maximum(last, 1)).astype(np.int64)
+        return motion, frames
+
+    def reset_all(self, rng: np.random.Generator) -> np.ndarray:
+        """Reset every environment at sampled starts; return the observations."""
+        motion, frames = self.sample_starts(rng, self.num_envs)
+        self.reset(np.arange(self.num_envs), motion, frames)
+        self.state = self.physics.read_state()
+        return self.observe()
+
+    def observe(self) -> np.ndarray:
+        """Observations (N, D) of the current state against the next reference frame."""
+        return obs_lib.observation(body_frame(self.state), self.reference(self.frame + 1),
+                                   self._bodies)
+
+    # --- ticks ----------------------------------------------------------------------------
+    def targets(self, action: np.ndarray) -> np.ndarray:
+        """PD targets (N, 69) in rad of actions (N, 69) for the next reference frame."""
+        if self.config.action_mode == 'absolute':
+            return self._abs_scale * action
+        return self.reference_hinges(self.frame + 1) + self.config.residual_scale * action
+
+    def step(self, action: np.ndarray, rng: np.random.Generator) -> StepOutput:
+        """Run one tick for every environment (see the module docstring)."""
+        action = np.asarray(action, dtype=np.float64)
+        diverged = self.physics.step(self.targets(action))
+        self.frame += 1
+        self.ticks += 1
+        self.state = state = self.physics.read_state()
+        sim = body_frame(state)
+        ref = self.reference(self.frame)
+        terms = reward_lib.reward_terms(sim, ref, state.joint_torque, state.joint_vel,
+                                        self.config.reward)
+        distance = termination.max_body_distance(sim.pos, ref.pos)
+        failed = (distance > self.config.max_distance) | diverged
+        num_frames = np.array([t.num_frames for t in self.tracks])[self.motion]
+        trunc = termination.truncated(self.frame, num_frames, self.ticks,
+                                      self.config.max_episode_ticks) & ~failed
+        obs = self.observe()
+        final_obs = np.where(trunc[:, None], obs, 0.0)
+        motion = self.motion.copy()
+        done = np.flatnonzero(failed | trunc)
+        if self.auto_reset and len(done):
+            m, f = self.sample_starts(rng, len(done))
+            self.reset(done, m, f)
+            self.state = self.physics.read_state()
+            obs = self.observe()
+        return StepOutput(obs=obs, reward=reward_lib.total_reward(terms), terms=terms,
+                          terminated=failed, truncated=trunc, final_obs=final_obs,
+                          distance=distance, motion=motion)

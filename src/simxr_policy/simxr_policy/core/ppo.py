@@ -1,0 +1,164 @@
+"""
+PPO pieces: configuration, rollout buffer, GAE, the learning-rate schedule and one update.
+
+Clipped surrogate objective, clipped value loss, entropy bonus, advantage normalization per
+minibatch, global gradient-norm clipping, a linear learning-rate decay (Schulman et al.
+2017; the cleanrl ``ppo_continuous_action`` layout). Truncated episodes are bootstrapped by
+adding ``gamma V(final_obs)`` to their last reward before GAE.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+from simxr_policy.core.networks import ActorCritic
+from simxr_policy.errors import PolicyConfigError
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """
+    PPO hyper-parameters.
+
+    Fields:
+        rollout_steps: ticks per environment per iteration.
+        epochs: passes over a rollout per update.
+        minibatches: minibatches per epoch.
+        lr, lr_final: Adam learning rate, decayed linearly to ``lr_final`` over
+            ``total_iterations`` of the run.
+        gamma, gae_lambda: discount and GAE lambda.
+        clip: policy ratio clip.
+        value_clip: value change clip (None: plain MSE).
+        vf_coef, ent_coef: value loss and entropy weights.
+        max_grad_norm: global gradient norm clip.
+        min_log_std: lower bound on the learned log standard deviation.
+
+    """
+
+    rollout_steps: int = 32
+    epochs: int = 4
+    minibatches: int = 4
+    lr: float = 3e-4
+    lr_final: float = 3e-5
+    gamma: float = 0.97
+    gae_lambda: float = 0.95
+    clip: float = 0.2
+    value_clip: float | None = None
+    vf_coef: float = 0.5
+    ent_coef: float = 0.0
+    max_grad_norm: float = 1.0
+    min_log_std: float = -3.0
+
+    def __post_init__(self) -> None:
+        """Check ranges."""
+        if self.rollout_steps < 1 or self.epochs < 1 or self.minibatches < 1:
+            raise PolicyConfigError('PPOConfig.rollout_steps, epochs and minibatches must be '
+                                    '>= 1')
+        if not (0.0 < self.gamma <= 1.0 and 0.0 <= self.gae_lambda <= 1.0):
+            raise PolicyConfigError(f'PPOConfig.gamma = {self.gamma} must lie in (0, 1] and '
+                                    f'gae_lambda = {self.gae_lambda} in [0, 1]')
+        if not (self.lr > 0.0 and self.lr_final >= 0.0 and self.clip > 0.0):
+            raise PolicyConfigError('PPOConfig.lr and clip must be > 0, lr_final >= 0')
+
+
+def learning_rate(config: PPOConfig, iteration: int, total_iterations: int) -> float:
+    """Linear decay from ``lr`` at iteration 0 to ``lr_final`` at ``total_iterations``."""
+    frac = min(max(iteration / max(total_iterations, 1), 0.0), 1.0)
+    return config.lr + frac * (config.lr_final - config.lr)
+
+
+def compute_gae(rewards: torch.Tensor, values: torch.Tensor, dones: torch.Tensor,
+                last_value: torch.Tensor, gamma: float,
+                lam: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """
+    Advantages and returns (T, N) by generalized advantage estimation.
+
+    ``dones[t]`` is 1 where the episode ended after step t (the next step belongs to a new
+    episode); ``last_value`` (N,) is V of the observation after the last step.
+    """
+    steps = rewards.shape[0]
+    adv = torch.zeros_like(rewards)
+    last = torch.zeros_like(last_value)
+    for t in reversed(range(steps)):
+        next_value = last_value if t == steps - 1 else values[t + 1]
+        alive = 1.0 - dones[t]
+        delta = rewards[t] + gamma * next_value * alive - values[t]
+        last = delta + gamma * lam * alive * last
+        adv[t] = last
+    return adv, adv + values
+
+
+class RolloutBuffer:
+    """Fixed-size storage of one rollout (T steps x N environments)."""
+
+    def __init__(self, steps: int, num_envs: int, obs_size: int, act_size: int) -> None:
+        """Allocate float32 tensors."""
+        self.steps, self.num_envs = steps, num_envs
+        self.obs = torch.zeros(steps, num_envs, obs_size)
+        self.actions = torch.zeros(steps, num_envs, act_size)
+        self.logprobs = torch.zeros(steps, num_envs)
+        self.rewards = torch.zeros(steps, num_envs)
+        self.dones = torch.zeros(steps, num_envs)
+        self.values = torch.zeros(steps, num_envs)
+
+    def add(self, t: int, obs: torch.Tensor, action: torch.Tensor, logprob: torch.Tensor,
+            reward: torch.Tensor, done: torch.Tensor, value: torch.Tensor) -> None:
+        """Store step ``t`` (normalized observations)."""
+        self.obs[t], self.actions[t], self.logprobs[t] = obs, action, logprob
+        self.rewards[t], self.dones[t], self.values[t] = reward, done, value
+
+    def flat(self, advantages: torch.Tensor, returns: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Return the rollout as (T * N, ...) tensors with advantages and returns."""
+        n = self.steps * self.num_envs
+        return {'obs': self.obs.reshape(n, -1), 'actions': self.actions.reshape(n, -1),
+                'logprobs': self.logprobs.reshape(n), 'values': self.values.reshape(n),
+                'advantages': advantages.reshape(n), 'returns': returns.reshape(n)}
+
+
+def ppo_update(model: ActorCritic, optimizer: torch.optim.Optimizer,
+               batch: dict[str, torch.Tensor], config: PPOConfig) -> dict[str, float]:
+    """Run ``epochs`` x ``minibatches`` gradient steps; return mean loss statistics."""
+    n = batch['obs'].shape[0]
+    size = max(n // config.minibatches, 1)
+    stats = {'policy_loss': 0.0, 'value_loss': 0.0, 'entropy': 0.0, 'approx_kl': 0.0,
+             'clip_frac': 0.0}
+    count = 0
+    for _ in range(config.epochs):
+        order = torch.randperm(n)
+        for start in range(0, n - size + 1, size):
+            idx = order[start:start + size]
+            obs, act = batch['obs'][idx], batch['actions'][idx]
+            dist = model.distribution(obs)
+            logprob = dist.log_prob(act).sum(-1)
+            ratio = (logprob - batch['logprobs'][idx]).exp()
+            adv = batch['advantages'][idx]
+            adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+            policy_loss = torch.max(-adv * ratio,
+                                    -adv * ratio.clamp(1 - config.clip, 1 + config.clip)).mean()
+            value = model.value(obs)
+            ret = batch['returns'][idx]
+            if config.value_clip is None:
+                value_loss = 0.5 * (value - ret).pow(2).mean()
+            else:
+                old = batch['values'][idx]
+                clipped = old + (value - old).clamp(-config.value_clip, config.value_clip)
+                value_loss = 0.5 * torch.max((value - ret).pow(2), (clipped - ret).pow(2)).mean()
+            entropy = dist.entropy().sum(-1).mean()
+            loss = policy_loss + config.vf_coef * value_loss - config.ent_coef * entropy
+            optimizer.zero_grad()
+            loss.backward()
+            nn.utils.clip_grad_norm_(model.parameters(), config.max_grad_norm)
+            optimizer.step()
+            with torch.no_grad():
+                model.log_std.clamp_(min=config.min_log_std)
+                log_ratio = logprob - batch['logprobs'][idx]
+                stats['approx_kl'] += float(((ratio - 1) - log_ratio).mean())
+                stats['clip_frac'] += float(((ratio - 1).abs() > config.clip).float().mean())
+            stats['policy_loss'] += float(policy_loss.detach())
+            stats['value_loss'] += float(value_loss.detach())
+            stats['entropy'] += float(entropy.detach())
+            count += 1
+    return {k: v / max(count, 1) for k, v in stats.items()}
