@@ -109,12 +109,31 @@ colcon_build() {
       -DPython3_EXECUTABLE="$(command -v python)" -DBUILD_TESTING=OFF "$@")
 }
 
+workspace_problem() {
+  # Print what is missing from the install space, or nothing when every package is there.
+  [ -f "$WS/install/setup.bash" ] || { echo "no install/setup.bash"; return; }
+  local xml name
+  for xml in $(find "$ROOT/src" -name package.xml -not -path '*/build/*'); do
+    name="$(sed -n 's:.*<name>\(.*\)</name>.*:\1:p' "$xml" | head -n 1)"
+    [ "$(cat "$WS/build/$name/colcon_build.rc" 2>/dev/null)" = 0 ] ||
+      { echo "$name did not finish building"; return; }
+    [ -e "$WS/install/$name/share/ament_index/resource_index/packages/$name" ] ||
+      { echo "$name is not installed"; return; }
+    if grep -q rosidl_interface_packages "$xml" &&
+        ! ls "$WS/install/$name/lib/"lib"$name"__rosidl_typesupport_c.so >/dev/null 2>&1; then
+      echo "$name has no type support library"; return
+    fi
+  done
+}
+
 ensure_workspace() {
-  local want; want="$( (workspace_inputs; workspace_inputs | xargs cat) | sha256sum | cut -d' ' -f1)"
-  if [ -f "$WS/install/setup.bash" ] && [ "$(cat "$WS/.simxr-built" 2>/dev/null)" = "$want" ]; then
+  local want problem
+  want="$( (workspace_inputs; workspace_inputs | xargs cat) | sha256sum | cut -d' ' -f1)"
+  problem="$(workspace_problem)"
+  if [ -z "$problem" ] && [ "$(cat "$WS/.simxr-built" 2>/dev/null)" = "$want" ]; then
     return
   fi
-  say "building the colcon workspace in ros_ws/"
+  say "building the colcon workspace in ros_ws/${problem:+ ($problem)}"
   rm -f "$WS/.simxr-built"
   if ! colcon_build >&2; then
     say "colcon build failed; removing the half-built packages and building once more"
@@ -122,6 +141,9 @@ ensure_workspace() {
     colcon_build >&2 || die "colcon build failed twice: see ros_ws/log/latest_build. Fix \
 the package it names and rerun; 'make clean' removes the workspace for a fresh start."
   fi
+  problem="$(workspace_problem)"
+  [ -z "$problem" ] || die "the workspace is still incomplete after building: $problem. \
+Run 'make clean' and then the command again."
   echo "$want" >"$WS/.simxr-built"
 }
 

@@ -17,7 +17,8 @@ setup(
     zip_safe=True,
     maintainer='SimXR developers',
     maintainer_email='simxr-dev@example.com',
-    description='The motion imitator (teacher) and the SimXR policy (student), training and inference.',
+    description=('The motion imitator (teacher) and the SimXR policy (student), training and '
+                 'inference.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

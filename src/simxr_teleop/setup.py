@@ -12,6 +12,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/robots', glob('robots/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -21,7 +22,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'teleop_bridge = simxr_teleop.nodes.teleop_bridge:main',
+            'sim_robot = simxr_teleop.nodes.sim_robot_node:main',
         ],
     },
 )

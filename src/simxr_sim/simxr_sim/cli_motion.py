@@ -24,8 +24,8 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest='motion_command', required=True)
 
     imp = sub.add_parser('import', help='convert BVH / AMASS / procedural to a project .npz')
-    imp.add_argument('source', help='a .bvh or AMASS .npz file, or a procedural kind '
-                     f'({", ".join(mo.KINDS)}) with --format procedural')
+    imp.add_argument('source', help='a .bvh or AMASS .npz file, or procedural:<kind> '
+                     f'({", ".join(mo.KINDS)})')
     imp.add_argument('-o', '--output', required=True, help='the .npz to write')
     imp.add_argument('--format', default='auto', choices=['auto', 'bvh', 'amass', 'procedural'])
     imp.add_argument('--fps', type=float, default=None,
@@ -60,6 +60,8 @@ def _load_any(path: str) -> mo.Motion:
 
 
 def _cmd_import(args: argparse.Namespace) -> int:
+    if args.source.startswith('procedural:'):  # the spec the sim node's motions take
+        args.format, args.source = 'procedural', args.source.split(':', 1)[1]
     if args.format == 'procedural':
         m = mo.generate(mo.ProceduralConfig(
             kind=args.source, duration=args.duration, fps=args.fps or 30.0, seed=args.seed,

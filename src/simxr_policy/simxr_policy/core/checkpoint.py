@@ -35,10 +35,9 @@ from typing import Any
 import numpy as np
 from safetensors import SafetensorError
 from safetensors.torch import load as st_load, save as st_save
-import torch
-
 from simxr_policy.errors import CheckpointError
 from simxr_sim.core.reference import MotionLibrary
+import torch
 
 FORMAT = 'simxr-imitator'
 CODE_VERSION = '1'
@@ -141,7 +140,7 @@ class Checkpoint:
         self.path, self.meta, self.tensors = path, meta, tensors
 
     def model_state(self) -> dict[str, torch.Tensor]:
-        """The model's state dict."""
+        """Return the model's state dict."""
         return {k[len('model/'):]: v for k, v in self.tensors.items() if k.startswith('model/')}
 
     def check_humanoid(self, humanoid_fingerprint: str) -> None:

@@ -14,9 +14,8 @@ import types
 import typing
 from typing import Any, Iterable
 
-import yaml
-
 from simxr_policy.errors import PolicyConfigError
+import yaml
 
 
 def _convert(value: Any, hint: Any, key: str) -> Any:

@@ -99,7 +99,7 @@ class EnvConfig:
 
 
 def absolute_action_scale() -> np.ndarray:
-    """PHC's per-hinge action scale (69,): min(1.2 * max |limit| of the joint, pi)."""
+    """Return PHC's per-hinge action scale (69,): min(1.2 * max |limit| of the joint, pi)."""
     per_joint = np.minimum(1.2 * smpl.JOINT_RANGES.max(axis=1), np.pi)
     return np.repeat(per_joint, smpl.HINGES_PER_BODY)
 
@@ -193,7 +193,7 @@ class ImitationEnv:
     # --- references -----------------------------------------------------------------------
     def reference(self, frames: np.ndarray, motion: np.ndarray | None = None
                   ) -> obs_lib.BodyFrame:
-        """Reference kinematics (N, ...) at ``frames`` (clamped to each motion's last)."""
+        """Return the reference kinematics (N, ...) at ``frames`` (clamped to each motion's last)."""
         motion = self.motion if motion is None else motion
         out = {k: np.empty((len(motion), smpl.NUM_BODIES, 3)) for k in ('pos', 'lin', 'ang')}
         rot = np.empty((len(motion), smpl.NUM_BODIES, 3, 3))
@@ -207,7 +207,7 @@ class ImitationEnv:
                                  ang_vel=out['ang'])
 
     def reference_hinges(self, frames: np.ndarray) -> np.ndarray:
-        """Reference hinge angles (N, 69) at ``frames`` (clamped)."""
+        """Return the reference hinge angles (N, 69) at ``frames`` (clamped)."""
         out = np.empty((self.num_envs, smpl.NUM_DOF))
         for m in np.unique(self.motion):
             sel = self.motion == m
@@ -251,7 +251,7 @@ class ImitationEnv:
 
     # --- ticks ----------------------------------------------------------------------------
     def targets(self, action: np.ndarray) -> np.ndarray:
-        """PD targets (N, 69) in rad of actions (N, 69) for the next reference frame."""
+        """Return the PD targets (N, 69) in rad of actions (N, 69) for the next reference frame."""
         if self.config.action_mode == 'absolute':
             return self._abs_scale * action
         return self.reference_hinges(self.frame + 1) + self.config.residual_scale * action

@@ -11,10 +11,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from simxr_policy.errors import PolicyConfigError
 import torch
 from torch import nn
-
-from simxr_policy.errors import PolicyConfigError
 
 
 @dataclass(frozen=True)
@@ -102,11 +101,11 @@ class ActorCritic(nn.Module):
         self.log_std = nn.Parameter(torch.full((act_size,), float(config.init_log_std)))
 
     def value(self, obs_n: torch.Tensor) -> torch.Tensor:
-        """V (B,) of *normalized* observations."""
+        """Return the values V (B,) of *normalized* observations."""
         return self.critic(obs_n).squeeze(-1)
 
     def distribution(self, obs_n: torch.Tensor) -> torch.distributions.Normal:
-        """Action distribution of *normalized* observations."""
+        """Return the action distribution of *normalized* observations."""
         mean = self.actor(obs_n)
         return torch.distributions.Normal(mean, self.log_std.exp().expand_as(mean))
 

@@ -128,5 +128,5 @@ def imitation_goal(sim: BodyFrame, ref: BodyFrame,
 
 
 def observation(sim: BodyFrame, ref: BodyFrame, bodies: np.ndarray | None = None) -> np.ndarray:
-    """Full observation (N, 358 + 24 B): proprioception then goal."""
+    """Return the full observation (N, 358 + 24 B): proprioception then goal."""
     return np.concatenate([proprioception(sim), imitation_goal(sim, ref, bodies)], axis=1)

@@ -11,11 +11,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import torch
-from torch import nn
-
 from simxr_policy.core.networks import ActorCritic
 from simxr_policy.errors import PolicyConfigError
+import torch
+from torch import nn
 
 
 @dataclass(frozen=True)

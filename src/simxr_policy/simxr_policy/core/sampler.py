@@ -53,8 +53,8 @@ class HardNegativeSampler:
         self.config = config
         base = np.ones(len(self.names)) if base_weights is None else np.asarray(
             base_weights, dtype=np.float64)
-        if base.shape != (len(self.names),) or not (np.isfinite(base).all() and
-                                                     (base > 0).all()):
+        valid = np.isfinite(base).all() and (base > 0).all()
+        if base.shape != (len(self.names),) or not valid:
             raise PolicyConfigError(f'need {len(self.names)} positive finite base weights, got '
                                     f'{base.tolist()}')
         self.base = base
@@ -63,13 +63,13 @@ class HardNegativeSampler:
 
     @property
     def weights(self) -> np.ndarray:
-        """Current unnormalized weights (M,)."""
+        """Return the current unnormalized weights (M,)."""
         boost = np.array([self.config.boost if n in self.failed else 0.0 for n in self.names])
         return self.base * (1.0 + (boost if self.config.enabled else 0.0))
 
     @property
     def probabilities(self) -> np.ndarray:
-        """Current sampling probabilities (M,)."""
+        """Return the current sampling probabilities (M,)."""
         w = self.weights
         return w / w.sum()
 

@@ -26,15 +26,12 @@ import time
 from typing import Callable
 
 import numpy as np
-import torch
-import yaml
-
 from simxr_policy.core import checkpoint as ckpt
 from simxr_policy.core.config_io import to_dict
 from simxr_policy.core.env import EnvConfig, ImitationEnv
-from simxr_policy.core.evaluate import evaluate, EvalResult
+from simxr_policy.core.evaluate import EvalResult, evaluate
 from simxr_policy.core.networks import ActorCritic, NetworkConfig
-from simxr_policy.core.ppo import compute_gae, learning_rate, PPOConfig, ppo_update, RolloutBuffer
+from simxr_policy.core.ppo import compute_gae, learning_rate, ppo_update, PPOConfig, RolloutBuffer
 from simxr_policy.core.reward import TERMS
 from simxr_policy.core.sampler import HardNegativeSampler, SamplerConfig
 from simxr_policy.core.termination import EVAL_DISTANCE
@@ -42,6 +39,8 @@ from simxr_policy.errors import PolicyConfigError
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.humanoid.model import fingerprint
 from simxr_sim.core.reference import build_library, MotionLibrary
+import torch
+import yaml
 
 DEFAULT_MOTIONS = tuple(f'procedural:{k}:10:{s}' for k in
                         ('stand', 'walk', 'turn', 'wave', 'squat', 'step') for s in (0, 1))
@@ -94,13 +93,13 @@ class TrainResult:
 
 
 def load_library(config: TrainConfig) -> MotionLibrary:
-    """The training motions at the control rate."""
+    """Load the training motions at the control rate."""
     h = config.env.humanoid
     return build_library(config.motions, h.control_rate_hz, h.height_scale)
 
 
 def eval_env_config(config: EnvConfig, num_motions: int) -> EnvConfig:
-    """Evaluation settings: one env per motion (up to 32), 0.5 m, from frame 0, no limit."""
+    """Return evaluation settings: one env per motion (up to 32), 0.5 m, from frame 0, no limit."""
     return replace(config, num_envs=min(num_motions, 32), max_distance=EVAL_DISTANCE,
                    max_episode_ticks=None, random_start=False)
 
@@ -129,8 +128,13 @@ class _Scalars:
 
 
 def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
-          progress: Callable[[str], None] = print) -> TrainResult:
-    """Run (or resume) a training run; see the module docstring."""
+          progress: Callable[[str], None] = print, stop_at: int | None = None) -> TrainResult:
+    """
+    Run (or resume) a training run; see the module docstring.
+
+    ``stop_at``: stop after the checkpoint that ends iteration ``stop_at`` (as if killed
+    there; for tests of resuming).
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(config.torch_threads)
@@ -189,7 +193,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                 group['lr'] = lr
 
             # 1. Rollout: act, step the batch, store normalized observations.
-            term_sums = {k: 0.0 for k in TERMS}
+            term_sums = dict.fromkeys(TERMS, 0.0)
             ep_ret, ep_len, finished_ret, finished_len, falls = 0.0, 0.0, [], [], 0
             returns_run = np.zeros(n)
             lengths_run = np.zeros(n)
@@ -262,8 +266,8 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
 
             # 6. Checkpoint, then restart every episode from the saved generator.
             wall_min = (wall_before + time.perf_counter() - t_start) / 60.0
-            out_of_time = config.max_wall_minutes is not None and \
-                wall_min >= config.max_wall_minutes
+            out_of_time = (config.max_wall_minutes is not None and
+                           wall_min >= config.max_wall_minutes) or iteration + 1 == stop_at
             if (iteration + 1) % config.checkpoint_every == 0 or out_of_time or \
                     iteration + 1 == config.total_iterations:
                 save(iteration + 1)
@@ -285,7 +289,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
 
 def _resumable(config: dict) -> dict:
     """
-    The part of a config that must match to resume.
+    Return the part of a config that must match to resume.
 
     The wall-time limit and the iteration count may change (a longer run changes the LR
     schedule after the resume point, so only an unchanged config repeats a run exactly).

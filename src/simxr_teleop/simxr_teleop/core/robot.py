@@ -22,7 +22,21 @@ import yaml
 
 from simxr_teleop.errors import RobotDescriptionError
 
-ROBOTS_DIR = Path(__file__).resolve().parents[2] / 'robots'
+
+
+def _robots_dir() -> Path:
+    """The shipped descriptions: the source tree (develop install) or the package share."""
+    source = Path(__file__).resolve().parents[2] / 'robots'
+    if source.is_dir():
+        return source
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory('simxr_teleop')) / 'robots'
+    except (ImportError, LookupError):
+        return source
+
+
+ROBOTS_DIR = _robots_dir()
 
 
 @dataclass(frozen=True)

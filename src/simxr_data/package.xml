@@ -1,0 +1,24 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>simxr_data</name>
+  <version>0.1.0</version>
+  <description>Synthetic egocentric datasets: fisheye headset renders written as MCAP bags.</description>
+  <maintainer email="simxr-dev@example.com">SimXR developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>simxr_sim</exec_depend>
+  <exec_depend>simxr_sensors</exec_depend>
+  <exec_depend>simxr_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,28 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'simxr_data'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='SimXR developers',
+    maintainer_email='simxr-dev@example.com',
+    description='Synthetic egocentric datasets: fisheye headset renders written as MCAP bags.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [],
+        'simxr.commands': [
+            'data = simxr_data.cli_data:register',
+        ],
+    },
+)

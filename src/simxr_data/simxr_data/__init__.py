@@ -1,0 +1,1 @@
+"""Synthetic egocentric datasets: headset-camera renders of reference motions, as bags."""

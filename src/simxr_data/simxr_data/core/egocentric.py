@@ -1,0 +1,340 @@
+"""
+The egocentric renderer: what a headset's cameras see of the person wearing it.
+
+Per frame the 24 body poses of the reference motion (``ReferenceTrack.body_pos`` /
+``body_quat``) are set on the scene's mocap bodies; the headset sits on the head body at the
+rig's ``head_offset``; every camera's fisheye image is rendered by ``core.fisheye`` (cube
+faces packed in one GL buffer, one read-back, one remap per camera), converted to mono
+(ITU-R BT.601 luma) and post-processed by the camera randomization.
+
+The headset is hidden: the head and headset geoms are in geom group 2, which egocentric
+views do not draw (the cameras sit inside or just in front of them); the rest of the body,
+the floor and the sky are drawn. Third-person previews (``render_third_person``) draw all.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import os
+from typing import Optional, Sequence
+
+import numpy as np
+
+from simxr_data.core import fisheye, scene
+from simxr_data.core.randomization import (FrameRandomization, default_frame, floor_texture,
+                                           postprocess, rotvec_to_matrix, sky_texture)
+from simxr_data.errors import RenderConfigError
+from simxr_sensors.core.rig import CameraModel, matrix_to_quat_wxyz, Rig
+from simxr_sim.core.humanoid import smpl
+
+RESOLUTIONS = ('training', 'native')
+
+
+@dataclass(frozen=True)
+class RenderConfig:
+    """
+    Settings of the egocentric renderer.
+
+    Fields:
+        resolution: 'training' (the rig's training size, e.g. 160x120, upright if the rig
+            says so) or 'native' (the sensor's raw images, e.g. 640x480).
+        training_size: override of the rig's training size (width, height); None: the rig's.
+        supersample: pinhole face pixels per fisheye pixel (per axis) at the densest spot;
+            1.0 is just enough, 1.5 anti-aliases a little.
+        near: near clipping distance (m): body parts closer to a camera are cut.
+        height_scale: size of the humanoid (match the motion's height_scale).
+        atlas_width: widest GL buffer row (px) faces are packed into.
+
+    """
+
+    resolution: str = 'training'
+    training_size: Optional[tuple[int, int]] = None
+    supersample: float = 1.25
+    near: float = 0.01
+    height_scale: float = 1.0
+    atlas_width: int = 2048
+
+    def __post_init__(self) -> None:
+        """Check the values; each message names the field."""
+        if self.resolution not in RESOLUTIONS:
+            raise RenderConfigError(f'RenderConfig.resolution = {self.resolution!r}; use one '
+                                    f'of {", ".join(RESOLUTIONS)}')
+        if self.training_size is not None and (
+                len(self.training_size) != 2 or min(self.training_size) < 8
+                or max(self.training_size) > 4096):
+            raise RenderConfigError(f'RenderConfig.training_size = {self.training_size} must '
+                                    'be (width, height) between 8 and 4096 px')
+        if not 0.001 <= self.near <= 0.1:
+            raise RenderConfigError(f'RenderConfig.near = {self.near} must be in [0.001, 0.1] m')
+        if not 0.5 <= self.height_scale <= 1.5:
+            raise RenderConfigError(f'RenderConfig.height_scale = {self.height_scale} must be '
+                                    'in [0.5, 1.5]')
+
+
+def camera_models(rig: Rig, config: RenderConfig) -> tuple[CameraModel, ...]:
+    """Return the output camera models of ``rig`` at the configured resolution."""
+    if config.resolution == 'native':
+        return rig.models('native')
+    size = config.training_size or rig.training_size
+    return tuple(c.model(tuple(size), rig.training_upright) for c in rig.cameras)
+
+
+@dataclass
+class Frame:
+    """One rendered frame: images per camera and the poses they were rendered from."""
+
+    images: dict[str, np.ndarray]            # camera name -> (H, W) uint8 mono
+    headset_pos: np.ndarray                  # (3,) world
+    headset_quat: np.ndarray                 # (4,) wxyz world
+    segmentation: Optional[dict[str, np.ndarray]] = None  # camera -> (H, W) int32 geom id
+
+
+def _select_gl() -> None:
+    os.environ.setdefault('MUJOCO_GL', 'egl')
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Return the rotation matrix of a unit quaternion wxyz."""
+    w, x, y, z = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+class EgocentricRenderer:
+    """Render a rig's fisheye views from the head of a posed humanoid."""
+
+    def __init__(self, rig: Rig, config: RenderConfig = RenderConfig()) -> None:
+        _select_gl()
+        import mujoco
+        self._mj = mujoco
+        self.rig, self.config = rig, config
+        self.cameras = camera_models(rig, config)
+        self.plan = fisheye.plan(self.cameras, config.supersample,
+                                 atlas_width=config.atlas_width)
+        off = rig.head_offset
+        self.model, self.index = scene.build_scene(
+            config.height_scale, offscreen=self.plan.atlas_size,
+            headset_offset=(off.translation + np.array([0.03, 0.0, 0.0]), off.quat_wxyz))
+        self.data = mujoco.MjData(self.model)
+        self._head = smpl.body_index(rig.head_body)
+        self._gl = mujoco.GLContext(*self.plan.atlas_size)
+        self._gl.make_current()
+        self._scene = mujoco.MjvScene(self.model, maxgeom=500)
+        self._context = mujoco.MjrContext(self.model, mujoco.mjtFontScale.mjFONTSCALE_150)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+        self._option = mujoco.MjvOption()
+        self._option.geomgroup[:] = 0
+        self._option.geomgroup[scene.WORLD_GROUP] = 1
+        self._option.geomgroup[scene.BODY_GROUP] = 1
+        self._free_cam = mujoco.MjvCamera()
+        self._perturb = mujoco.MjvPerturb()
+        w, h = self.plan.atlas_size
+        self._atlas = np.zeros((h, w, 3), dtype=np.uint8)
+        self._sky_seed = self._floor_seed = -1
+        self._base_rgba = self.model.geom_rgba.copy()
+        self._closed = False
+
+    # -- pose ---------------------------------------------------------------------------------
+
+    def set_pose(self, body_pos: np.ndarray, body_quat: np.ndarray) -> tuple[np.ndarray,
+                                                                                 np.ndarray]:
+        """
+        Pose the humanoid: world positions (24, 3) and wxyz quaternions (24, 4), SMPL order.
+
+        Returns the headset's world position and wxyz quaternion.
+        """
+        body_pos = np.asarray(body_pos, dtype=np.float64)
+        body_quat = np.asarray(body_quat, dtype=np.float64)
+        if body_pos.shape != (smpl.NUM_BODIES, 3) or body_quat.shape != (smpl.NUM_BODIES, 4):
+            raise RenderConfigError(f'a pose is 24 positions and 24 quaternions; got shapes '
+                                    f'{body_pos.shape} and {body_quat.shape}')
+        if not (np.isfinite(body_pos).all() and np.isfinite(body_quat).all()):
+            raise RenderConfigError('the pose holds NaN or infinite values; clean the motion')
+        mocap = list(self.index.mocap_ids)
+        self.data.mocap_pos[mocap] = body_pos
+        self.data.mocap_quat[mocap] = body_quat
+        self._mj.mj_kinematics(self.model, self.data)
+        return self.headset_pose(body_pos, body_quat)
+
+    def headset_pose(self, body_pos: np.ndarray, body_quat: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """Return the headset's world pose (position, wxyz) for these body poses."""
+        rot_head = quat_to_matrix(body_quat[self._head])
+        off = self.rig.head_offset
+        pos = body_pos[self._head] + rot_head @ off.translation
+        return pos, matrix_to_quat_wxyz(rot_head @ off.rotation)
+
+    # -- randomization ------------------------------------------------------------------------
+
+    def _apply(self, rand: FrameRandomization) -> None:
+        m, idx, mj = self.model, self.index, self._mj
+        for g, r in zip(idx.skin_geoms, idx.skin_regions):
+            m.geom_rgba[g, :3] = rand.region_colors[r]
+            pattern = rand.region_patterns[r]
+            m.geom_matid[g] = idx.plain_mat if pattern < 0 else idx.pattern_mats[pattern]
+        for k in range(scene.NUM_LIGHTS):
+            on = k < len(rand.lights)
+            m.light_active[k] = on
+            if on:
+                direction, diffuse = rand.lights[k]
+                d = np.asarray(direction, dtype=np.float64)
+                m.light_dir[k] = d / np.linalg.norm(d)
+                m.light_diffuse[k] = diffuse
+            m.light_ambient[k] = (rand.ambient,) * 3 if k == 0 else (0.0, 0.0, 0.0)
+        half = 0.5 * rand.sky_yaw
+        m.geom_quat[idx.sky_geom] = (np.cos(half), 0.0, 0.0, np.sin(half))
+        m.mat_rgba[idx.sky_mat, :3] = rand.sky_tint
+        repeat = 2.0 * scene.FLOOR_HALF / (2.0 * rand.floor_tile_m)
+        m.mat_texrepeat[idx.floor_mat] = (repeat, repeat)
+        m.mat_rgba[idx.floor_mat, :3] = rand.floor_tint
+        if rand.sky_seed != self._sky_seed:
+            self._upload(idx.sky_tex, sky_texture(rand.sky_seed))
+            self._sky_seed = rand.sky_seed
+        if rand.floor_seed != self._floor_seed:
+            self._upload(idx.floor_tex, floor_texture(rand.floor_seed))
+            self._floor_seed = rand.floor_seed
+        mj.mj_kinematics(m, self.data)
+        mj.mj_camlight(m, self.data)
+
+    def _upload(self, tex: int, image: np.ndarray) -> None:
+        adr = int(self.model.tex_adr[tex])
+        self.model.tex_data[adr:adr + image.size] = image.reshape(-1)
+        self._mj.mjr_uploadTexture(self.model, self._context, tex)
+
+    # -- rendering ----------------------------------------------------------------------------
+
+    def _camera_world(self, k: int, headset_pos: np.ndarray, headset_rot: np.ndarray,
+                      rand: FrameRandomization) -> tuple[np.ndarray, np.ndarray]:
+        cam = self.cameras[k]
+        jitter = rand.cameras[k]
+        rot = cam.rotation
+        pos = cam.translation + np.asarray(jitter.jitter_translation)
+        if any(jitter.jitter_rotvec):
+            rot = rotvec_to_matrix(jitter.jitter_rotvec) @ rot
+        return headset_pos + headset_rot @ pos, headset_rot @ rot
+
+    def _render_atlas(self, headset_pos: np.ndarray, headset_quat: np.ndarray,
+                      rand: FrameRandomization, segment: bool) -> np.ndarray:
+        mj, scn = self._mj, self._scene
+        self._gl.make_current()
+        mj.mjv_updateScene(self.model, self.data, self._option, self._perturb, self._free_cam,
+                           mj.mjtCatBit.mjCAT_ALL, scn)
+        scn.flags[mj.mjtRndFlag.mjRND_SEGMENT] = segment
+        scn.flags[mj.mjtRndFlag.mjRND_IDCOLOR] = segment
+        scn.flags[mj.mjtRndFlag.mjRND_SHADOW] = 0
+        scn.flags[mj.mjtRndFlag.mjRND_REFLECTION] = 0
+        scn.flags[mj.mjtRndFlag.mjRND_SKYBOX] = 0
+        head_rot = quat_to_matrix(headset_quat)
+        poses = [self._camera_world(k, headset_pos, head_rot, rand)
+                 for k in range(len(self.cameras))]
+        near = self.config.near
+        for face in self.plan.faces:
+            pos, rot = poses[face.camera]
+            axes = rot @ face.rotation  # face x right, y down, z forward in the world
+            for glcam in scn.camera:
+                glcam.pos[:] = pos
+                glcam.forward[:] = axes[:, 2]
+                glcam.up[:] = -axes[:, 1]
+                glcam.frustum_near, glcam.frustum_far = near, 2.5 * scene.SKY_RADIUS
+                glcam.frustum_center = near * 0.5 * (face.a_min + face.a_max)
+                glcam.frustum_width = near * 0.5 * (face.a_max - face.a_min)
+                glcam.frustum_bottom, glcam.frustum_top = -near * face.b_max, -near * face.b_min
+                glcam.orthographic = 0
+            mj.mjr_render(mj.MjrRect(face.left, face.bottom, face.width, face.height), scn,
+                          self._context)
+        w, h = self.plan.atlas_size
+        mj.mjr_readPixels(self._atlas, None, mj.MjrRect(0, 0, w, h), self._context)
+        return self._atlas
+
+    def render(self, body_pos: np.ndarray, body_quat: np.ndarray,
+               rand: Optional[FrameRandomization] = None, segmentation: bool = False) -> Frame:
+        """Render every camera of the rig for one pose (see ``set_pose``)."""
+        import cv2
+        if self._closed:
+            raise RenderConfigError('the renderer is closed')
+        rand = rand or default_frame(len(self.cameras))
+        if len(rand.cameras) != len(self.cameras):
+            raise RenderConfigError(f'the randomization has {len(rand.cameras)} cameras, the '
+                                    f'rig {len(self.cameras)}')
+        pos, quat = self.set_pose(body_pos, body_quat)
+        self._apply(rand)
+        atlas = self._render_atlas(pos, quat, rand, segment=False)
+        gray = cv2.cvtColor(atlas, cv2.COLOR_RGB2GRAY)
+        images = {}
+        for k, cam in enumerate(self.cameras):
+            map_x, map_y = self.plan.maps[k]
+            img = cv2.remap(gray, map_x, map_y, cv2.INTER_LINEAR,
+                            borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+            images[cam.name] = postprocess(img, rand.cameras[k], self.plan.valid[k])
+        seg = None
+        if segmentation:
+            atlas = self._render_atlas(pos, quat, rand, segment=True).astype(np.int32)
+            ids = atlas[:, :, 0] + atlas[:, :, 1] * 256 + atlas[:, :, 2] * 65536
+            lookup = np.full(self._scene.ngeom + 1, -1, dtype=np.int32)
+            for g in range(self._scene.ngeom):
+                geom = self._scene.geoms[g]
+                if geom.objtype == self._mj.mjtObj.mjOBJ_GEOM:
+                    lookup[geom.segid + 1] = geom.objid
+            seg = {}
+            for k, cam in enumerate(self.cameras):
+                map_x, map_y = self.plan.maps[k]
+                idx = cv2.remap(ids.astype(np.float32), map_x, map_y, cv2.INTER_NEAREST,
+                                borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+                seg[cam.name] = lookup[np.clip(idx.astype(np.int64), 0, len(lookup) - 1)]
+        return Frame(images, pos, quat, seg)
+
+    def render_third_person(self, body_pos: np.ndarray, body_quat: np.ndarray,
+                            size: tuple[int, int] = (240, 320),
+                            rand: Optional[FrameRandomization] = None) -> np.ndarray:
+        """Return an RGB (H, W, 3) view from 2.5 m in front of the body, headset visible."""
+        mj, scn = self._mj, self._scene
+        rand = rand or default_frame(len(self.cameras))
+        self.set_pose(body_pos, body_quat)
+        self._apply(rand)
+        option = mj.MjvOption()
+        option.geomgroup[:3] = 1
+        h, w = min(size[0], self.plan.atlas_size[1]), min(size[1], self.plan.atlas_size[0])
+        cam = mj.MjvCamera()
+        cam.lookat[:] = body_pos[smpl.body_index('Spine')]
+        heading = quat_to_matrix(body_quat[0])[:, 0]
+        cam.azimuth = float(np.degrees(np.arctan2(heading[1], heading[0])) + 20.0)
+        cam.elevation, cam.distance = -15.0, 2.8
+        self._gl.make_current()
+        mj.mjv_updateScene(self.model, self.data, option, self._perturb, cam,
+                           mj.mjtCatBit.mjCAT_ALL, scn)
+        scn.flags[mj.mjtRndFlag.mjRND_SEGMENT] = 0
+        scn.flags[mj.mjtRndFlag.mjRND_IDCOLOR] = 0
+        mj.mjr_render(mj.MjrRect(0, 0, w, h), scn, self._context)
+        out = np.zeros((h, w, 3), dtype=np.uint8)
+        mj.mjr_readPixels(out, None, mj.MjrRect(0, 0, w, h), self._context)
+        return out[::-1].copy()
+
+    def skin_geom_ids(self) -> set[int]:
+        """Return the ids of the visible body geoms (what 'non-background' means)."""
+        return set(self.index.skin_geoms)
+
+    def close(self) -> None:
+        """Release the GL context (EGL/OSMesa complain at exit otherwise)."""
+        if not self._closed:
+            self._closed = True
+            self._context.free()
+            self._gl.free()
+
+    def __enter__(self) -> 'EgocentricRenderer':
+        """Use as a context manager that closes the renderer."""
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Close the renderer."""
+        self.close()
+
+
+def frames_in_view(cameras: Sequence[CameraModel], headset_pos: np.ndarray,
+                   headset_quat: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Return (n_cameras, N) whether world points project inside each camera's image."""
+    rot = quat_to_matrix(headset_quat)
+    local = (np.asarray(points, dtype=np.float64).reshape(-1, 3) - headset_pos) @ rot
+    return np.stack([cam.project_headset(local)[1] for cam in cameras])

@@ -1,0 +1,110 @@
+"""
+A trained imitator at inference: checkpoint -> (state, reference frame) -> PD targets.
+
+``Imitator.load`` reads a checkpoint (``core/checkpoint.py``), refuses one trained on
+another humanoid or by other code, rebuilds the actor and its observation statistics and
+answers one humanoid state at a time like the PD-only baseline does, with the deterministic
+(mean) action. ``export_inference`` writes a small checkpoint without the critic and the
+optimizer state, for shipping.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from simxr_policy.core import checkpoint as ckpt, observations as obs_lib
+from simxr_policy.core.config_io import from_dict
+from simxr_policy.core.env import absolute_action_scale, body_frame, EnvConfig
+from simxr_policy.core.networks import ActorCritic, NetworkConfig
+from simxr_policy.errors import CheckpointError, PolicyInputError
+from simxr_sim.core.humanoid import smpl
+from simxr_sim.core.humanoid.accessors import HumanoidStateArrays
+from simxr_sim.core.humanoid.model import fingerprint, HumanoidConfig
+from simxr_sim.core.motion.rotations import quat_to_mat
+from simxr_sim.core.reference import ReferenceTrack
+import torch
+
+
+def _configs(meta: dict) -> tuple[EnvConfig, NetworkConfig]:
+    try:
+        env = from_dict(EnvConfig, meta['config']['env'])
+        net = from_dict(NetworkConfig, meta['config']['network'])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CheckpointError(f'checkpoint config is unreadable ({exc}); retrain') from None
+    return env, net
+
+
+class Imitator:
+    """The deterministic policy of a checkpoint."""
+
+    name = 'imitator'
+
+    def __init__(self, model: ActorCritic, env_config: EnvConfig, meta: dict) -> None:
+        """Wrap a model; prefer ``Imitator.load``."""
+        self.model = model.eval()
+        self.env_config = env_config
+        self.meta = meta
+        self._bodies = env_config.tracked_indices
+        self._abs_scale = absolute_action_scale()
+
+    @classmethod
+    def load(cls, path: str | Path, humanoid: HumanoidConfig | None = None) -> 'Imitator':
+        """
+        Load a checkpoint for ``humanoid`` (default: the one it was trained on).
+
+        Raises CheckpointError if the file is corrupt, from other code, or trained on a
+        humanoid with another fingerprint.
+        """
+        state = ckpt.load(path)
+        env_config, net_config = _configs(state.meta)
+        state.check_humanoid(fingerprint(humanoid or env_config.humanoid))
+        model = ActorCritic(env_config.obs_size, smpl.NUM_DOF, net_config)
+        weights = state.model_state()
+        missing = model.load_state_dict(weights, strict=False)
+        needed = [k for k in missing.missing_keys if not k.startswith('critic.')]
+        if needed or missing.unexpected_keys:
+            raise CheckpointError(f'checkpoint {path} does not fit the network (missing '
+                                  f'{needed}, unexpected {missing.unexpected_keys}); retrain')
+        return cls(model, env_config, state.meta)
+
+    def act(self, state: HumanoidStateArrays, track: ReferenceTrack, frame: int) -> np.ndarray:
+        """PD targets (69,) in rad for a state (unbatched) at ``frame`` of ``track``."""
+        if state.body_pos.shape != (smpl.NUM_BODIES, 3):
+            raise PolicyInputError(f'expected one humanoid state with body_pos (24, 3), got '
+                                   f'{state.body_pos.shape}')
+        nxt = min(max(frame + 1, 0), track.num_frames - 1)
+        sim = body_frame(HumanoidStateArrays(**{
+            k: np.asarray(getattr(state, k))[None] for k in
+            ('time', 'body_pos', 'body_quat', 'body_lin_vel', 'body_ang_vel', 'joint_pos',
+             'joint_vel', 'floor_contact', 'joint_torque')}))
+        ref = obs_lib.BodyFrame(pos=track.body_pos[nxt][None],
+                                rot=quat_to_mat(track.body_quat[nxt])[None],
+                                lin_vel=track.body_lin_vel[nxt][None],
+                                ang_vel=track.body_ang_vel[nxt][None])
+        obs = obs_lib.observation(sim, ref, self._bodies)
+        if not np.isfinite(obs).all():
+            raise PolicyInputError('the humanoid state has NaN or Inf entries')
+        action = self.model.act_deterministic(torch.as_tensor(obs, dtype=torch.float32))
+        action = action.numpy()[0].astype(np.float64)
+        if self.env_config.action_mode == 'absolute':
+            return self._abs_scale * action
+        return track.hinge_pos[nxt] + self.env_config.residual_scale * action
+
+
+def export_inference(src: str | Path, dst: str | Path, extra_meta: dict | None = None) -> Path:
+    """Write ``src`` without optimizer, RNG and critic tensors (for shipping)."""
+    state = ckpt.load(src)
+    env_config, net_config = _configs(state.meta)
+    model = ActorCritic(env_config.obs_size, smpl.NUM_DOF, net_config)
+    model.load_state_dict(state.model_state())
+    meta = {k: v for k, v in state.meta.items()
+            if k not in ('numpy_rng', 'tensor_sha256')}
+    meta.update(extra_meta or {}, inference_only=True)
+
+    class _ActorOnly(torch.nn.Module):
+        def __init__(self) -> None:
+            super().__init__()
+            self.obs_norm, self.actor, self.log_std = model.obs_norm, model.actor, model.log_std
+
+    return ckpt.save(dst, _ActorOnly(), meta)

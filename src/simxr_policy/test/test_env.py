@@ -1,0 +1,77 @@
+"""The batched imitation environment, the sampler and the evaluator."""
+
+import numpy as np
+import pytest
+from simxr_policy.core.env import absolute_action_scale, EnvConfig, ImitationEnv
+from simxr_policy.core.evaluate import evaluate
+from simxr_policy.core.observations import observation_size
+from simxr_policy.core.sampler import HardNegativeSampler, SamplerConfig
+from simxr_policy.errors import PolicyConfigError
+from simxr_sim.core.reference import build_library
+
+from .conftest import TINY_MOTIONS
+
+
+@pytest.fixture(scope='module')
+def library():
+    return build_library(TINY_MOTIONS, 30.0)
+
+
+def test_zero_residual_is_the_pd_baseline(library):
+    with ImitationEnv(EnvConfig(num_envs=2, num_workers=1), library) as env:
+        env.reset(np.arange(2), np.array([0, 1]), np.array([3, 7]))
+        targets = env.targets(np.zeros((2, 69)))
+        np.testing.assert_array_equal(targets[0], library[TINY_MOTIONS[0]].hinge_pos[4])
+        np.testing.assert_array_equal(targets[1], library[TINY_MOTIONS[1]].hinge_pos[8])
+
+
+def test_step_shapes_resets_and_truncation(library):
+    rng = np.random.default_rng(0)
+    cfg = EnvConfig(num_envs=3, num_workers=1, max_episode_ticks=4)
+    with ImitationEnv(cfg, library) as env:
+        obs = env.reset_all(rng)
+        assert obs.shape == (3, observation_size())
+        ends = 0
+        for _ in range(6):
+            out = env.step(np.zeros((3, 69)), rng)
+            assert out.obs.shape == obs.shape and out.reward.shape == (3,)
+            assert not (out.terminated & out.truncated).any()
+            assert np.isfinite(out.obs).all()
+            ends += int((out.terminated | out.truncated).sum())
+            assert (env.ticks <= 4).all()
+        assert ends >= 3
+
+
+def test_absolute_scale_and_config_errors():
+    scale = absolute_action_scale()
+    assert scale.shape == (69,) and scale.max() == pytest.approx(np.pi)
+    with pytest.raises(PolicyConfigError, match='action_mode'):
+        EnvConfig(action_mode='torque')
+    with pytest.raises(PolicyConfigError, match='Nose'):
+        EnvConfig(tracked_bodies=('Nose',))
+
+
+def test_sampler_upweights_failures():
+    s = HardNegativeSampler(['a', 'b', 'c'], SamplerConfig(boost=3.0))
+    np.testing.assert_allclose(s.probabilities, 1 / 3)
+    s.update(['b'], iteration=5)
+    np.testing.assert_allclose(s.probabilities, [1 / 6, 4 / 6, 1 / 6])
+    draws = s.sample(np.random.default_rng(0), 3000)
+    assert abs((draws == 1).mean() - 4 / 6) < 0.05
+    other = HardNegativeSampler(['a', 'b', 'c'])
+    other.load_state_dict(s.state_dict())
+    np.testing.assert_array_equal(other.weights, s.weights)
+    assert s.history[-1] == {'iteration': 5, 'failed': ['b'], 'num_failed': 1,
+                             'num_motions': 3}
+
+
+def test_evaluate_reports_every_motion(library):
+    cfg = EnvConfig(num_envs=1, num_workers=1, max_distance=0.5, max_episode_ticks=None,
+                    random_start=False)
+    with ImitationEnv(cfg, library, auto_reset=False) as env:
+        result = evaluate(lambda o: np.zeros((len(o), 69)), env)
+    assert [m.name for m in result.motions] == list(TINY_MOTIONS)
+    summary = result.summary()
+    assert 0.0 <= summary['success_rate'] <= 1.0
+    assert 0.0 < summary['mean_time_up_s'] <= 1.0
+    assert 0.0 < summary['g_mpjpe_mm'] < 500.0

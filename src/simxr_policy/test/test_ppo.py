@@ -1,0 +1,91 @@
+"""PPO pieces: GAE, running normalizer, rollout buffer, LR schedule, a tiny learning task."""
+
+import numpy as np
+from simxr_policy.core.networks import ActorCritic, NetworkConfig, RunningNorm
+from simxr_policy.core.ppo import (compute_gae, learning_rate, ppo_update, PPOConfig,
+                                   RolloutBuffer)
+import torch
+
+
+def _gae_reference(r, v, d, last, gamma, lam):
+    """Per-environment textbook GAE with explicit episode boundaries."""
+    steps, n = r.shape
+    adv = np.zeros_like(r)
+    for e in range(n):
+        for t in range(steps):
+            total, discount = 0.0, 1.0
+            for k in range(t, steps):
+                next_v = last[e] if k == steps - 1 else v[k + 1, e]
+                delta = r[k, e] + gamma * next_v * (1 - d[k, e]) - v[k, e]
+                total += discount * delta
+                if d[k, e]:
+                    break
+                discount *= gamma * lam
+            adv[t, e] = total
+    return adv
+
+
+def test_gae_matches_reference():
+    rng = np.random.default_rng(0)
+    r, v = rng.normal(size=(7, 3)), rng.normal(size=(7, 3))
+    d = (rng.random((7, 3)) < 0.25).astype(float)
+    last = rng.normal(size=3)
+    adv, ret = compute_gae(*(torch.tensor(x) for x in (r, v, d, last)), 0.9, 0.8)
+    np.testing.assert_allclose(adv.numpy(), _gae_reference(r, v, d, last, 0.9, 0.8),
+                               rtol=1e-10)
+    np.testing.assert_allclose(ret.numpy(), adv.numpy() + v)
+
+
+def test_running_norm_matches_numpy():
+    rng = np.random.default_rng(1)
+    norm = RunningNorm(4, clip=100.0)
+    batches = [rng.normal(3.0, 2.0, (n, 4)) for n in (5, 17, 1, 40)]
+    for b in batches:
+        norm.update(torch.tensor(b))
+    data = np.concatenate(batches)
+    np.testing.assert_allclose(norm.mean.numpy(), data.mean(0), rtol=1e-4)
+    np.testing.assert_allclose(norm.var.numpy(), data.var(0), rtol=1e-4)
+    y = norm(torch.tensor(data)).numpy()
+    np.testing.assert_allclose(y.mean(0), 0.0, atol=1e-3)
+
+
+def test_buffer_and_schedule():
+    buf = RolloutBuffer(3, 2, 5, 4)
+    for t in range(3):
+        buf.add(t, torch.ones(2, 5) * t, torch.zeros(2, 4), torch.zeros(2), torch.ones(2),
+                torch.zeros(2), torch.zeros(2))
+    flat = buf.flat(torch.zeros(3, 2), torch.zeros(3, 2))
+    assert flat['obs'].shape == (6, 5) and flat['obs'][4, 0] == 2
+    cfg = PPOConfig(lr=1e-3, lr_final=1e-4)
+    assert learning_rate(cfg, 0, 10) == 1e-3
+    assert abs(learning_rate(cfg, 10, 10) - 1e-4) < 1e-12
+
+
+def test_ppo_improves_a_contextual_bandit():
+    """One-step episodes: reward -|a - 0.5 * sign(o_0)|^2; PPO must raise the mean reward."""
+    torch.manual_seed(0)
+    model = ActorCritic(3, 2, NetworkConfig(actor_hidden=(32,), critic_hidden=(32,),
+                                            init_log_std=-0.5))
+    cfg = PPOConfig(rollout_steps=4, epochs=4, minibatches=2, lr=3e-3, gamma=0.9)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    n = 64
+    means = []
+    for _ in range(30):
+        buf = RolloutBuffer(cfg.rollout_steps, n, 3, 2)
+        rewards = []
+        for t in range(cfg.rollout_steps):
+            obs = torch.randn(n, 3)
+            model.obs_norm.update(obs)
+            obs_n = model.obs_norm(obs)
+            with torch.no_grad():
+                dist = model.distribution(obs_n)
+                act = dist.sample()
+                value = model.value(obs_n)
+            target = 0.5 * torch.sign(obs[:, :1]).expand(n, 2)
+            reward = -((act - target) ** 2).sum(-1)
+            rewards.append(float(reward.mean()))
+            buf.add(t, obs_n, act, dist.log_prob(act).sum(-1), reward, torch.ones(n), value)
+        adv, ret = compute_gae(buf.rewards, buf.values, buf.dones, torch.zeros(n), 0.9, 0.95)
+        ppo_update(model, opt, buf.flat(adv, ret), cfg)
+        means.append(np.mean(rewards))
+    assert np.mean(means[-5:]) > np.mean(means[:5]) + 0.3

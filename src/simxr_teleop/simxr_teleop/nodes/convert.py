@@ -1,0 +1,78 @@
+"""Conversions between the teleop core's arrays and ROS messages (quaternions flip here)."""
+
+from typing import Sequence
+
+from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+from sensor_msgs.msg import JointState
+from simxr_msgs.msg import HumanoidState
+from simxr_sim.nodes.convert import body_arrays
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+
+def duration_msg(seconds: float) -> Duration:
+    """Return a builtin_interfaces/Duration (seconds >= 0)."""
+    ns = int(round(seconds * 1e9))
+    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def avatar_arrays(msg: HumanoidState) -> tuple[np.ndarray, np.ndarray]:
+    """Return the avatar's (N, 3) positions and (N, 4) wxyz quaternions."""
+    return body_arrays(msg.body_poses)
+
+
+def trajectory_msg(names: Sequence[str], positions: np.ndarray, velocities: np.ndarray,
+                   time_from_start: float, frame_id: str = '') -> JointTrajectory:
+    """One-point trajectory for a joint_trajectory_controller (stamp 0: start on receipt)."""
+    msg = JointTrajectory(joint_names=list(names))
+    msg.header.frame_id = frame_id
+    msg.points = [JointTrajectoryPoint(positions=positions.astype(float).tolist(),
+                                       velocities=velocities.astype(float).tolist(),
+                                       time_from_start=duration_msg(time_from_start))]
+    return msg
+
+
+def joint_command_msg(names: Sequence[str], positions: np.ndarray, velocities: np.ndarray,
+                      stamp: Time) -> JointState:
+    """The same command as a sensor_msgs/JointState stream (rad, rad/s)."""
+    msg = JointState(name=list(names), position=positions.astype(float).tolist(),
+                     velocity=velocities.astype(float).tolist())
+    msg.header.stamp = stamp
+    return msg
+
+
+def joint_state_msg(names: Sequence[str], positions: np.ndarray, velocities: np.ndarray,
+                    efforts: np.ndarray, stamp: Time) -> JointState:
+    """Measured joint state (rad, rad/s, N m)."""
+    msg = JointState(name=list(names), position=positions.astype(float).tolist(),
+                     velocity=velocities.astype(float).tolist(),
+                     effort=efforts.astype(float).tolist())
+    msg.header.stamp = stamp
+    return msg
+
+
+def pose_stamped(pos: np.ndarray, quat_wxyz: np.ndarray, stamp: Time,
+                 frame_id: str) -> PoseStamped:
+    """Return a PoseStamped from a position and a wxyz quaternion."""
+    msg = PoseStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in pos)
+    q = msg.pose.orientation
+    q.w, q.x, q.y, q.z = (float(v) for v in quat_wxyz)
+    return msg
+
+
+def pose_arrays(msg: PoseStamped) -> tuple[np.ndarray, np.ndarray]:
+    """Return (position, wxyz quaternion) of a PoseStamped."""
+    p, q = msg.pose.position, msg.pose.orientation
+    return np.array([p.x, p.y, p.z]), np.array([q.w, q.x, q.y, q.z])
+
+
+def status(name: str, hardware_id: str, level: bytes, message: str,
+           values: dict) -> DiagnosticStatus:
+    """Return a DiagnosticStatus with string values."""
+    return DiagnosticStatus(level=level, name=name, hardware_id=hardware_id, message=message,
+                            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
