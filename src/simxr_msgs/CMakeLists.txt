@@ -20,6 +20,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/SetPaused.srv"
   "srv/SetRate.srv"
   "srv/Seek.srv"
+  "srv/Calibrate.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs sensor_msgs
 )
 

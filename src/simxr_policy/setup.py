@@ -23,6 +23,10 @@ setup(
     entry_points={
         'console_scripts': [
             'pd_baseline_node = simxr_policy.nodes.pd_baseline_node:main',
+            'imitator_node = simxr_policy.nodes.imitator_node:main',
+        ],
+        'simxr.commands': [
+            'train = simxr_policy.cli_train:register',
         ],
     },
 )

@@ -24,6 +24,7 @@ setup(
         'console_scripts': [
             'bag_player = simxr_sensors.nodes.bag_player:main',
             'bag_recorder = simxr_sensors.nodes.bag_recorder:main',
+            'headset_ingest = simxr_sensors.nodes.headset_ingest:main',
         ],
         'simxr.commands': [
             'bag = simxr_sensors.cli_bag:register',

@@ -9,7 +9,7 @@ from simxr_policy.core.sampler import HardNegativeSampler, SamplerConfig
 from simxr_policy.errors import PolicyConfigError
 from simxr_sim.core.reference import build_library
 
-from .conftest import TINY_MOTIONS
+TINY_MOTIONS = ('procedural:stand:1', 'procedural:walk:1')
 
 
 @pytest.fixture(scope='module')

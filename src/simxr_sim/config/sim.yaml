@@ -20,6 +20,6 @@ sim_node:
       kp_scale: 1.0
       kd_scale: 1.0
     fall:
-      min_head_height: 0.5    # m; ~ (null) disables
+      min_head_height: 0.5    # m; a negative value disables a threshold
       non_foot_contact: true
-      max_reference_distance: ~   # m; 0.5 is the evaluation threshold
+      max_reference_distance: -1.0   # m; off here (0.5 is the evaluation threshold)

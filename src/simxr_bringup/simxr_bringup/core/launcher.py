@@ -72,8 +72,11 @@ class Launcher:
         """Start every node (argv checked for all first, so a typo starts nothing)."""
         argvs = {spec.name: node_argv(spec) for spec in self._graph.nodes}
         for spec in self._graph.nodes:
+            # Own session: a terminal's Ctrl-C reaches the launcher only, which forwards one
+            # SIGINT to each node (two would interrupt their shutdown).
             proc = subprocess.Popen(argvs[spec.name], stdout=subprocess.PIPE,
-                                    stderr=subprocess.STDOUT, text=True, env=dict(os.environ))
+                                    stderr=subprocess.STDOUT, text=True, env=dict(os.environ),
+                                    start_new_session=True)
             self._procs[spec.name] = proc
             threading.Thread(target=self._pump, args=(spec.name, proc.stdout),
                              daemon=True).start()

@@ -300,7 +300,7 @@ class EgocentricRenderer:
         cam = mj.MjvCamera()
         cam.lookat[:] = body_pos[smpl.body_index('Spine')]
         heading = quat_to_matrix(body_quat[0])[:, 0]
-        cam.azimuth = float(np.degrees(np.arctan2(heading[1], heading[0])) + 20.0)
+        cam.azimuth = float(np.degrees(np.arctan2(heading[1], heading[0])) + 160.0)
         cam.elevation, cam.distance = -15.0, 2.8
         self._gl.make_current()
         mj.mjv_updateScene(self.model, self.data, option, self._perturb, cam,

@@ -187,13 +187,13 @@ class ImitationEnv:
 
     @property
     def num_envs(self) -> int:
-        """Number of environments."""
+        """Return the number of environments."""
         return self.config.num_envs
 
     # --- references -----------------------------------------------------------------------
     def reference(self, frames: np.ndarray, motion: np.ndarray | None = None
                   ) -> obs_lib.BodyFrame:
-        """Return the reference kinematics (N, ...) at ``frames`` (clamped to each motion's last)."""
+        """Return the reference kinematics (N, ...) at ``frames`` (clamped to the last frame)."""
         motion = self.motion if motion is None else motion
         out = {k: np.empty((len(motion), smpl.NUM_BODIES, 3)) for k in ('pos', 'lin', 'ang')}
         rot = np.empty((len(motion), smpl.NUM_BODIES, 3, 3))
@@ -251,7 +251,7 @@ class ImitationEnv:
 
     # --- ticks ----------------------------------------------------------------------------
     def targets(self, action: np.ndarray) -> np.ndarray:
-        """Return the PD targets (N, 69) in rad of actions (N, 69) for the next reference frame."""
+        """Map actions (N, 69) to PD targets in rad (N, 69) for the next reference frame."""
         if self.config.action_mode == 'absolute':
             return self._abs_scale * action
         return self.reference_hinges(self.frame + 1) + self.config.residual_scale * action

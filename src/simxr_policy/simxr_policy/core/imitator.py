@@ -101,10 +101,12 @@ def export_inference(src: str | Path, dst: str | Path, extra_meta: dict | None =
     meta = {k: v for k, v in state.meta.items()
             if k not in ('numpy_rng', 'tensor_sha256')}
     meta.update(extra_meta or {}, inference_only=True)
+    return ckpt.save(dst, _ActorOnly(model), meta)
 
-    class _ActorOnly(torch.nn.Module):
-        def __init__(self) -> None:
-            super().__init__()
-            self.obs_norm, self.actor, self.log_std = model.obs_norm, model.actor, model.log_std
 
-    return ckpt.save(dst, _ActorOnly(), meta)
+class _ActorOnly(torch.nn.Module):
+    """The inference part of an ActorCritic: normalizer, actor, log std."""
+
+    def __init__(self, model: ActorCritic) -> None:
+        super().__init__()
+        self.obs_norm, self.actor, self.log_std = model.obs_norm, model.actor, model.log_std

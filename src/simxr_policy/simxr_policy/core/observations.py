@@ -128,5 +128,5 @@ def imitation_goal(sim: BodyFrame, ref: BodyFrame,
 
 
 def observation(sim: BodyFrame, ref: BodyFrame, bodies: np.ndarray | None = None) -> np.ndarray:
-    """Return the full observation (N, 358 + 24 B): proprioception then goal."""
+    """Concatenate proprioception and goal: (N, 358 + 24 B)."""
     return np.concatenate([proprioception(sim), imitation_goal(sim, ref, bodies)], axis=1)

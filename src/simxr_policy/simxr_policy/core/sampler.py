@@ -63,13 +63,13 @@ class HardNegativeSampler:
 
     @property
     def weights(self) -> np.ndarray:
-        """Return the current unnormalized weights (M,)."""
+        """Return the unnormalized sampling weight of each motion, shape (M,)."""
         boost = np.array([self.config.boost if n in self.failed else 0.0 for n in self.names])
         return self.base * (1.0 + (boost if self.config.enabled else 0.0))
 
     @property
     def probabilities(self) -> np.ndarray:
-        """Return the current sampling probabilities (M,)."""
+        """Return the normalized sampling weights (M,)."""
         w = self.weights
         return w / w.sum()
 

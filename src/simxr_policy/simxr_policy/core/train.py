@@ -58,7 +58,7 @@ class TrainConfig:
         total_iterations: PPO iterations of the run (the LR decays over them).
         max_wall_minutes: stop (with a checkpoint) after this wall time; None: no limit.
         checkpoint_every: iterations between checkpoints.
-        torch_threads: torch CPU threads.
+        torch_threads: torch CPU threads of the PPO update (rollouts use one).
         env, ppo, network, sampler: the components' settings.
 
     """
@@ -192,7 +192,11 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
             for group in optimizer.param_groups:
                 group['lr'] = lr
 
-            # 1. Rollout: act, step the batch, store normalized observations.
+            # 1. Rollout: act, step the batch, store normalized observations. One torch
+            # thread: batch-64 inference gains nothing from more, and a second spinning
+            # OpenMP thread steals the core of a physics worker (measured 0.9 vs 7 ms per
+            # layer on the 2-core machine).
+            torch.set_num_threads(1)
             term_sums = dict.fromkeys(TERMS, 0.0)
             ep_ret, ep_len, finished_ret, finished_len, falls = 0.0, 0.0, [], [], 0
             returns_run = np.zeros(n)
@@ -235,7 +239,8 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
             adv, ret = compute_gae(buffer.rewards, buffer.values, buffer.dones, last_value,
                                    cfg_ppo.gamma, cfg_ppo.gae_lambda)
 
-            # 3. PPO update.
+            # 3. PPO update (the physics workers are idle: use every torch thread).
+            torch.set_num_threads(config.torch_threads)
             t_update = time.perf_counter()
             stats = ppo_update(model, optimizer, buffer.flat(adv, ret), cfg_ppo)
             t_update = time.perf_counter() - t_update

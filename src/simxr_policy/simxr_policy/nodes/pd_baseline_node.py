@@ -33,6 +33,8 @@ class PDBaselineNode(Node):
         self.publisher = self.create_publisher(
             PDTarget, 'pd_target', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(HumanoidState, 'humanoid_state', self._on_state, STATE_QOS)
+        self.get_logger().info(f'PD-only baseline answering humanoid_state for motions: '
+                               f'{", ".join(self.policy.library.names)}')
 
     def _on_state(self, state: HumanoidState) -> None:
         try:

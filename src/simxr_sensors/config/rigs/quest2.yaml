@@ -6,9 +6,12 @@
 # (317, 240), fisheye; the lower pair 9.6 cm apart with 20 deg between axes, each 7.3 cm from
 # the upper camera of its side at about 84 deg to it; the upper pair 14.6 cm apart with
 # 100 deg between axes; sensors rotated in-image by 0/90/90/180 deg. The split of those angles
-# into yaw and pitch (lower pair pitched 35 deg down, upper pair 33 deg up) is our fit to the
-# angles between axes, not a published calibration; the distortion coefficients are zero
-# (ideal equidistant lens) for the same reason. Replace them with a device calibration.
+# into yaw and pitch is our fit, not a published calibration: the lower pair pitched 45 deg
+# down (then yaw +-14.2 gives the 20 deg), the upper pair 27.9 deg up and yawed +-60.1 deg
+# (100 deg apart, 84.6 deg to the lower camera of their side); of the pitches tried
+# (35-65 deg) 45 comes closest to the paper's in-frame rates (wrists 92-97 %, elbows
+# 61-76 %) on procedural motions. The distortion coefficients are zero (ideal equidistant
+# lens) for the same reason. Replace both with a device calibration.
 #
 # Frames: REP-103. The headset frame sits between the eyes, x out of the face, y to the
 # wearer's left, z up. A camera's extrinsic is the pose of its body frame (x along the optical
@@ -35,7 +38,7 @@ cameras:
     frame_id: headset_cam_left_down
     extrinsic:
       xyz: [0.075, 0.048, -0.03]
-      rpy_deg: [0.0, 35.0, 12.3]
+      rpy_deg: [0.0, 45.0, 14.2]
     resolution: [640, 480]
     intrinsics: {fx: 238.0, fy: 238.0, cx: 317.0, cy: 240.0}
     distortion: [0.0, 0.0, 0.0, 0.0]
@@ -46,7 +49,7 @@ cameras:
     frame_id: headset_cam_right_down
     extrinsic:
       xyz: [0.075, -0.048, -0.03]
-      rpy_deg: [0.0, 35.0, -12.3]
+      rpy_deg: [0.0, 45.0, -14.2]
     resolution: [640, 480]
     intrinsics: {fx: 238.0, fy: 238.0, cx: 317.0, cy: 240.0}
     distortion: [0.0, 0.0, 0.0, 0.0]
@@ -57,7 +60,7 @@ cameras:
     frame_id: headset_cam_left_up
     extrinsic:
       xyz: [0.045, 0.073, 0.03]
-      rpy_deg: [0.0, -33.0, 66.0]
+      rpy_deg: [0.0, -27.9, 60.1]
     resolution: [640, 480]
     intrinsics: {fx: 238.0, fy: 238.0, cx: 317.0, cy: 240.0}
     distortion: [0.0, 0.0, 0.0, 0.0]
@@ -68,7 +71,7 @@ cameras:
     frame_id: headset_cam_right_up
     extrinsic:
       xyz: [0.045, -0.073, 0.03]
-      rpy_deg: [0.0, -33.0, -66.0]
+      rpy_deg: [0.0, -27.9, -60.1]
     resolution: [640, 480]
     intrinsics: {fx: 238.0, fy: 238.0, cx: 317.0, cy: 240.0}
     distortion: [0.0, 0.0, 0.0, 0.0]

@@ -148,8 +148,8 @@ class Observation:
 
     @property
     def valid(self) -> list[bool]:
-        """Return per camera whether its view is present."""
-        return [f is not None for f in self.frames]
+        """Return per camera whether its view is present (a rejected frame is not)."""
+        return [f is not None and f.payload is not None for f in self.frames]
 
 
 @dataclass
@@ -234,7 +234,12 @@ class Synchronizer:
 
     # ---- inputs ------------------------------------------------------------------------
     def add_frame(self, camera: int, stamp_ns: int, payload: Any, now: float) -> list[Output]:
-        """Add one camera's frame; return the sets it finalized, oldest first."""
+        """
+        Add one camera's frame; return the sets it finalized, oldest first.
+
+        A ``payload`` of None is a frame that arrived but was rejected: the camera has
+        reported for that instant (no waiting for it), and its view is invalid.
+        """
         self.stats.frames_in += 1
         frame = Frame(int(stamp_ns), payload, now)
         if self._emitted is not None and stamp_ns <= self._emitted + self._slop:
@@ -324,7 +329,7 @@ class Synchronizer:
         if isinstance(pose, str):
             self.stats.drops['stale_pose'] += 1
             return Dropped(stamp, 'stale_pose', pose)
-        valid = sum(f is not None for f in frames)
+        valid = sum(f is not None and f.payload is not None for f in frames)
         if valid < self.config.min_valid_views:
             self.stats.drops['too_few_views'] += 1
             return Dropped(stamp, 'too_few_views', f'only {valid} of {len(frames)} views at '

@@ -66,6 +66,7 @@ class SimStats:
     ticks: int = 0
     commands_applied: int = 0
     commands_rejected: int = 0
+    commands_duplicate: int = 0
     late_ticks: int = 0
     resets: int = 0
     falls: int = 0
@@ -132,6 +133,10 @@ class SimLoop:
         """Accept a PD target for the current tick; return the rejection reason, if any."""
         targets = np.asarray(targets, dtype=np.float64).reshape(-1)
         reason = self.check_command(targets, answers_tick)
+        if reason is not None and self.mode is Mode.LOCKSTEP and answers_tick == self.tick - 1:
+            # A second answer to a state that was re-sent: harmless, counted apart.
+            self.stats.commands_duplicate += 1
+            return reason
         if reason is not None:
             self.stats.commands_rejected += 1
             self.stats.last_rejection = reason

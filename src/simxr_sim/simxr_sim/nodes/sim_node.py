@@ -49,6 +49,9 @@ class SimNode(Node):
         self.frame_id = self.declare_parameter('frame_id', 'world').value
         self.publish_clock = self.declare_parameter('publish_clock', True).value
         self.publish_markers = self.declare_parameter('publish_markers', True).value
+        # Lockstep: re-send the state when no command answered it for this long (s), so that
+        # a policy that joined late or lost a message resumes the loop instead of deadlocking.
+        self.lockstep_resend_s = float(self.declare_parameter('lockstep_resend_s', 0.5).value)
         motions = list(self.declare_parameter('motions', ['procedural:walk']).value)
         headset_offset = list(self.declare_parameter(
             'headset_offset', [0.09, 0.0, 0.07]).value)  # m, in the Head frame
@@ -83,6 +86,11 @@ class SimNode(Node):
         self.create_service(SetPaused, '~/set_paused', self._guard_srv(self._on_set_paused))
         if self.loop.mode is Mode.REALTIME:
             self.create_timer(self.config.humanoid.control_dt, self._guard(self._on_timer))
+        elif self.lockstep_resend_s > 0:
+            self.create_timer(min(0.1, self.lockstep_resend_s), self._guard(self._on_resend))
+        self._last_publish = time.monotonic()
+        self._last_state = None
+        self.resends = 0
         self._diag_wall, self._diag_sim = time.monotonic(), 0.0
         self._sim_elapsed = 0.0
         self.create_timer(1.0, self._guard(self._publish_diagnostics))
@@ -146,6 +154,12 @@ class SimNode(Node):
             return None
         return targets[[index[n] for n in smpl.HINGE_NAMES]]
 
+    def _on_resend(self) -> None:
+        idle = time.monotonic() - self._last_publish
+        if not self.paused and self._last_state is not None and idle > self.lockstep_resend_s:
+            self.resends += 1
+            self._publish(self._last_state)
+
     def _on_timer(self) -> None:
         if not self.paused:
             self._tick()
@@ -187,6 +201,7 @@ class SimNode(Node):
         return self.get_clock().now().to_msg()
 
     def _publish(self, state) -> None:
+        self._last_publish, self._last_state = time.monotonic(), state
         stamp = self._stamp()
         loop, track = self.loop, self.loop.track
         frame = loop.reference_frame
@@ -227,7 +242,9 @@ class SimNode(Node):
             'mode': self.loop.mode.value, 'paused': self.paused, 'tick': self.loop.tick,
             'ticks_total': stats.ticks, 'real_time_factor': f'{rtf:.3f}',
             'commands_applied': stats.commands_applied,
-            'commands_rejected': stats.commands_rejected, 'late_ticks': stats.late_ticks,
+            'commands_rejected': stats.commands_rejected,
+            'commands_duplicate': stats.commands_duplicate, 'state_resends': self.resends,
+            'late_ticks': stats.late_ticks,
             'resets': stats.resets, 'falls': stats.falls, 'divergences': stats.divergences,
             'callback_errors': self.callback_errors, 'last_rejection': stats.last_rejection,
             'motion': self.loop.track.name,

@@ -58,6 +58,8 @@ class TeleopBridge(LifecycleNode):
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._autostart_timer = None
         if self.autostart:
+            # Configure now; activate from a timer once the robot's joint states arrive.
+            self.trigger_configure()
             self._autostart_timer = self.create_timer(0.1, self._guard(self._autostart_step))
 
     # --- guards -----------------------------------------------------------------------------
@@ -216,9 +218,10 @@ class TeleopBridge(LifecycleNode):
 
     def _report(self, events) -> None:
         for reason, message in events:
-            log = (self.get_logger().error if reason in _ERROR_REASONS else
-                   self.get_logger().warning)
-            log(f'intervention {reason.value}: {message}')
+            if reason in _ERROR_REASONS:
+                self.get_logger().error(f'intervention {reason.value}: {message}')
+            else:
+                self.get_logger().warning(f'intervention {reason.value}: {message}')
         if events:
             self._publish_diagnostics()
 

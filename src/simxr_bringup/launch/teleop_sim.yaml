@@ -1,0 +1,23 @@
+# simxr launch teleop_sim: the avatar (sim node + PD-only baseline, real time, 30 Hz) drives
+# the teleop bridge (lifecycle node, autostarted), which commands the simulated Unitree G1
+# (MuJoCo, joint PD controllers, kinematic base following the retargeted pelvis).
+# E-stop: `ros2 topic pub --once /teleop/estop std_msgs/msg/Bool "{data: true}"` or the
+# /teleop_bridge/estop service; clear with /teleop_bridge/clear_estop (std_srvs/Trigger).
+nodes:
+  - name: sim_node
+    package: simxr_sim
+    executable: sim_node
+    arguments: [--ros-args, -p, mode:=realtime, -p, "motions:=['procedural:walk:20']",
+                -p, reset_on_fall:=true]
+  - name: pd_baseline
+    package: simxr_policy
+    executable: pd_baseline_node
+    arguments: [--ros-args, -p, "motions:=['procedural:walk:20']"]
+  - name: teleop_bridge
+    package: simxr_teleop
+    executable: teleop_bridge
+    parameters: [teleop_bridge.yaml]
+  - name: sim_robot
+    package: simxr_teleop
+    executable: sim_robot
+    parameters: [sim_robot.yaml]

@@ -1,0 +1,69 @@
+"""
+``simxr train imitator``: PPO training of the motion imitator (teacher).
+
+    simxr train imitator --config src/simxr_policy/config/imitator.yaml \\
+        --out out/train/imitator --set env.num_envs=64 --set ppo.lr=2e-4 [--resume]
+
+The config file holds the fields of ``TrainConfig`` (``core/train.py``); ``--set key=value``
+overrides any of them (values parsed as YAML). Progress lines show the per-term reward and,
+after each hard-negative evaluation, the success rate on the training motions. The run
+writes checkpoints, a JSONL scalar log and ``learning_curve.png`` to ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from simxr_policy.core.config_io import apply_overrides, from_dict, load_yaml
+from simxr_policy.core.train import plot_learning_curve, train, TrainConfig
+from simxr_policy.errors import PolicyError
+from simxr_sim.errors import SimError
+
+
+def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add the ``train`` command (sub-command ``imitator``) to ``subparsers``."""
+    parser = subparsers.add_parser('train', help='train policies (the motion imitator)')
+    sub = parser.add_subparsers(dest='train_command', required=True)
+    imitator = sub.add_parser('imitator', help='PPO training of the motion imitator')
+    imitator.add_argument('--config', default=None,
+                          help='YAML file of TrainConfig fields (default: built-in defaults)')
+    imitator.add_argument('--set', dest='overrides', action='append', default=[],
+                          metavar='KEY=VALUE', help='override a config field, e.g. '
+                          'env.num_envs=32 (repeatable)')
+    imitator.add_argument('--out', default='out/train/imitator',
+                          help='run folder: checkpoints, logs, learning curve')
+    imitator.add_argument('--resume', action='store_true',
+                          help='continue from OUT/last.safetensors if it exists')
+    imitator.add_argument('--print-config', action='store_true',
+                          help='print the resolved config and exit')
+    imitator.set_defaults(run=run_imitator)
+    return parser
+
+
+def build_config(path: str | None, overrides: list[str]) -> TrainConfig:
+    """Resolve the config file and the overrides into a TrainConfig."""
+    data = load_yaml(path) if path else {}
+    return from_dict(TrainConfig, apply_overrides(data, overrides))
+
+
+def run_imitator(args: argparse.Namespace) -> int:
+    """Train; return 0 on success, 2 on bad settings or data."""
+    try:
+        config = build_config(args.config, args.overrides)
+        if args.print_config:
+            from simxr_policy.core.config_io import to_dict
+            print(json.dumps(to_dict(config), indent=2))
+            return 0
+        result = train(config, args.out, resume=args.resume,
+                       progress=lambda line: print(line, flush=True))
+    except (PolicyError, SimError) as exc:
+        print(f'simxr train imitator: {exc}', file=sys.stderr)
+        return 2
+    curve = plot_learning_curve(args.out)
+    print(f'done: {result.iteration} iterations, {result.global_ticks:,} ticks, '
+          f'{result.wall_s / 60:.1f} min; checkpoint {result.checkpoint}; curve {curve}')
+    if result.last_eval:
+        print('last evaluation on the training motions: ' + json.dumps(result.last_eval))
+    return 0

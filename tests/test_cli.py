@@ -1,0 +1,79 @@
+"""The simxr command line: subcommands, graph files, and a launched graph of real nodes."""
+
+import signal
+import subprocess
+import sys
+
+from simxr_bringup.cli import build_parser
+from simxr_bringup.core.graph import load_graph
+from simxr_bringup.errors import GraphFileError
+import pytest
+from rclpy.node import Node
+from simxr_msgs.msg import HumanoidState
+from simxr_sim.nodes.sim_node import STATE_QOS
+
+
+def _simxr(*args: str, **kwargs) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, '-m', 'simxr_bringup.cli', *args],
+                          capture_output=True, text=True, timeout=120, **kwargs)
+
+
+def test_every_package_subcommand_is_registered():
+    subcommands = build_parser()._subparsers._group_actions[0].choices
+    assert {'launch', 'demo', 'motion', 'bag'} <= set(subcommands)
+
+
+def test_help_lists_subcommands():
+    result = _simxr('--help')
+    assert result.returncode == 0
+    assert 'launch' in result.stdout and 'motion' in result.stdout
+
+
+def test_launch_print_shows_ros_args():
+    result = _simxr('launch', 'avatar_pd_baseline', '--print')
+    assert result.returncode == 0, result.stderr
+    sim_line = result.stdout.splitlines()[0]
+    assert sim_line.split()[0].endswith('lib/simxr_sim/sim_node')
+    assert '--ros-args -r __node:=sim_node --params-file' in sim_line
+    assert sim_line.endswith('share/simxr_sim/config/sim.yaml')
+
+
+@pytest.mark.parametrize('text, message', [
+    ('nodes: 3', 'top-level list "nodes"'),
+    ('nodes: [{package: simxr_sim}]', "needs a string 'executable'"),
+    ('nodes: [{package: a, executable: b, colour: red}]', 'unknown keys'),
+    ('nodes: [{package: a, executable: b}, {package: c, executable: b}]', 'names nodes twice'),
+    ('nodes: [', 'not valid YAML'),
+])
+def test_bad_graph_files_are_explained(tmp_path, text, message):
+    graph = tmp_path / 'graph.yaml'
+    graph.write_text(text)
+    with pytest.raises(GraphFileError, match=message):
+        load_graph(graph)
+
+
+def test_launch_of_unknown_executable_starts_nothing(tmp_path):
+    graph = tmp_path / 'graph.yaml'
+    graph.write_text('nodes: [{package: simxr_sim, executable: no_such_node}]')
+    result = _simxr('launch', str(graph))
+    assert result.returncode == 2
+    assert 'has no executable' in result.stderr and 'sim_node' in result.stderr
+
+
+@pytest.mark.graph
+def test_launched_graph_runs_and_stops_on_sigint(spinner, ros_domain, wait_for):
+    launch = subprocess.Popen(
+        [sys.executable, '-m', 'simxr_bringup.cli', 'launch', 'avatar_pd_baseline'],
+        env=ros_domain, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        node = spinner.add(Node('launch_probe', context=spinner.executor.context))
+        states: list[HumanoidState] = []
+        node.create_subscription(HumanoidState, 'humanoid_state', states.append, STATE_QOS)
+        # The launched sim (lockstep) and baseline answer each other: ticks advance.
+        wait_for(lambda: any(s.tick >= 5 for s in states), timeout=60,
+                 message='ticks from the launched graph')
+    finally:
+        launch.send_signal(signal.SIGINT)
+        output, _ = launch.communicate(timeout=30)
+    assert launch.returncode == 0, output
+    assert '[sim_node]' in output and '[pd_baseline]' in output
