@@ -77,3 +77,13 @@ def test_launched_graph_runs_and_stops_on_sigint(spinner, ros_domain, wait_for):
         output, _ = launch.communicate(timeout=30)
     assert launch.returncode == 0, output
     assert '[sim_node]' in output and '[pd_baseline]' in output
+
+
+@pytest.mark.graph
+def test_demo_runs_end_to_end_and_writes_its_report(tmp_path, ros_domain):
+    result = _simxr('demo', '--seconds', '1', '--video-seconds', '0.5', '--out', str(tmp_path),
+                    env=ros_domain)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert 'ticks 30' in result.stdout and 'g_mpjpe_mm' in result.stdout
+    assert (tmp_path / 'demo.png').stat().st_size > 10_000
+    assert (tmp_path / 'demo.mp4').stat().st_size > 1_000

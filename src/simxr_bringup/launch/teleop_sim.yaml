@@ -7,12 +7,12 @@ nodes:
   - name: sim_node
     package: simxr_sim
     executable: sim_node
-    arguments: [--ros-args, -p, mode:=realtime, -p, "motions:=['procedural:walk:20']",
+    arguments: [--ros-args, -p, mode:=realtime, -p, "motions:=['procedural:wave:20']",
                 -p, reset_on_fall:=true]
   - name: pd_baseline
     package: simxr_policy
     executable: pd_baseline_node
-    arguments: [--ros-args, -p, "motions:=['procedural:walk:20']"]
+    arguments: [--ros-args, -p, "motions:=['procedural:wave:20']"]
   - name: teleop_bridge
     package: simxr_teleop
     executable: teleop_bridge

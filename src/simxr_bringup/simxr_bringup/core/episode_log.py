@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-
+from simxr_eval.core.metrics import evaluate_episode
 from simxr_sim.core.humanoid import smpl
 
 
@@ -55,21 +55,26 @@ def fall_starts(fallen: list[bool]) -> list[int]:
 
 
 def summary(log: EpisodeLog) -> dict[str, float]:
-    """Headline numbers: duration, falls, time up between falls, errors (mm)."""
-    if not log:
-        return {'ticks': 0}
-    err = log.errors_mm()
+    """Return headline numbers: duration, falls, time up, the paper's metrics (mm)."""
+    if len(log) < 3:
+        return {'ticks': len(log)}
     metric = [smpl.body_index(n) for n in smpl.METRIC_BODIES]
     falls = fall_starts(log.fallen)
     bounds = [0, *falls, len(log)]
     up = [b - a for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+    scores = evaluate_episode(np.array(log.sim_pos)[:, metric], np.array(log.ref_pos)[:, metric],
+                              head=smpl.METRIC_BODIES.index(smpl.HEAD_BODY))
     return {
         'ticks': len(log),
         'seconds': len(log) / log.control_rate_hz,
         'falls': len(falls),
         'mean_seconds_up': float(np.mean(up)) / log.control_rate_hz,
-        'g_mpjpe_mm': float(err[:, metric].mean()),
-        'all_bodies_mm': float(err.mean()),
+        'head_within_0.5m': scores.success,
+        'g_mpjpe_mm': scores.g_mpjpe_mm,
+        'mpjpe_mm': scores.mpjpe_mm,
+        'pa_mpjpe_mm': scores.pa_mpjpe_mm,
+        'vel_error_mm': scores.vel_error_mm,
+        'accel_error_mm': scores.accel_error_mm,
     }
 
 

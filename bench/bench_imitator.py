@@ -1,0 +1,155 @@
+"""
+Imitator benchmarks: environment throughput, PPO update cost, and a checkpoint's evaluation.
+
+Run from the repository root (after ``source scripts/env.sh``):
+
+    python bench/bench_imitator.py throughput [--envs 16 64 256] [--ticks 256]
+    python bench/bench_imitator.py eval --checkpoint PATH [--motions SPEC ...]
+
+``throughput`` prints the medians of control ticks/s of the batched training environment
+with the policy in the loop (observations, normalizer, actor and critic, physics in worker
+processes), the cost of one PPO update of a 64 x 32 rollout, and the implied wall time per
+million ticks. ``eval`` plays every motion once with the checkpoint's deterministic action
+and with the PD-only baseline (residual 0: the reference pose as PD target) and prints them
+side by side: success rate at 0.5 m, mean time up, E_g-mpjpe, E_mpjpe (head-relative),
+E_vel, E_acc. By default it evaluates the training motions and procedural motions of
+seeds never used in training (a held-out split).
+"""
+
+import argparse
+from dataclasses import replace
+import json
+import statistics
+import time
+
+import numpy as np
+from simxr_policy.core.env import EnvConfig, ImitationEnv
+from simxr_policy.core.evaluate import evaluate
+from simxr_policy.core.imitator import Imitator
+from simxr_policy.core.networks import ActorCritic
+from simxr_policy.core.ppo import compute_gae, PPOConfig, ppo_update, RolloutBuffer
+from simxr_policy.core.train import DEFAULT_MOTIONS, eval_env_config, load_library, TrainConfig
+from simxr_sim.core.humanoid import smpl
+from simxr_sim.core.reference import build_library
+import torch
+
+HELD_OUT = tuple(f'procedural:{k}:10:{s}' for k in
+                 ('stand', 'walk', 'turn', 'wave', 'squat', 'step') for s in (7, 8))
+
+
+def bench_throughput(envs: list[int], ticks: int, repeats: int) -> None:
+    """Ticks/s of the environment with the policy in the loop, and PPO update cost."""
+    cfg = TrainConfig()
+    library = load_library(cfg)
+    model = ActorCritic(cfg.env.obs_size, smpl.NUM_DOF)
+    torch.set_num_threads(1)
+    rng = np.random.default_rng(0)
+    print(f'{"envs":>6} {"ticks/s (median)":>17} {"runs":>30}')
+    for n in envs:
+        with ImitationEnv(replace(cfg.env, num_envs=n), library) as env:
+            obs = env.reset_all(rng)
+            rates = []
+            for _ in range(repeats):
+                start = time.perf_counter()
+                for _ in range(max(ticks // n, 4)):
+                    o = torch.as_tensor(obs, dtype=torch.float32)
+                    model.obs_norm.update(o)
+                    on = model.obs_norm(o)
+                    with torch.no_grad():
+                        action = model.distribution(on).sample()
+                        model.value(on)
+                    obs = env.step(action.numpy(), rng).obs
+                rates.append(n * max(ticks // n, 4) / (time.perf_counter() - start))
+        print(f'{n:6d} {statistics.median(rates):17.0f} {str([round(r) for r in rates]):>30}')
+    ppo = PPOConfig()
+    torch.set_num_threads(cfg.torch_threads)
+    n, steps = cfg.env.num_envs, ppo.rollout_steps
+    buf = RolloutBuffer(steps, n, cfg.env.obs_size, smpl.NUM_DOF)
+    buf.obs.normal_()
+    buf.actions.normal_()
+    buf.rewards.uniform_()
+    adv, ret = compute_gae(buf.rewards, buf.values, buf.dones, torch.zeros(n), 0.97, 0.95)
+    opt = torch.optim.Adam(model.parameters(), lr=3e-4)
+    costs = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        ppo_update(model, opt, buf.flat(adv, ret), ppo)
+        costs.append(time.perf_counter() - start)
+    update = statistics.median(costs)
+    print(f'PPO update ({n} x {steps} samples, {ppo.epochs} epochs x {ppo.minibatches} '
+          f'minibatches, {cfg.torch_threads} threads): {update:.3f} s median')
+    params = sum(p.numel() for p in model.parameters())
+    print(f'networks: {params:,} parameters (actor {cfg.network.actor_hidden}, critic '
+          f'{cfg.network.critic_hidden}); obs {cfg.env.obs_size}, actions {smpl.NUM_DOF}')
+    print(f'update share per 1M ticks: {update * 1e6 / (n * steps) / 60:.1f} min')
+
+
+def _row(name: str, s: dict) -> str:
+    return (f'{name:<26} {100 * s["success_rate"]:6.1f}% {s["mean_time_up_s"]:8.2f} '
+            f'{s["g_mpjpe_mm"]:9.1f} {s["mpjpe_mm"]:8.1f} {s["vel_mm"]:7.1f} '
+            f'{s["acc_mm"]:7.1f}')
+
+
+def bench_eval(checkpoint: str, motion_sets: dict[str, tuple[str, ...]],
+               out_json: str | None) -> None:
+    """Evaluate a checkpoint and the PD-only baseline side by side on each motion set."""
+    imitator = Imitator.load(checkpoint)
+    env_cfg = imitator.env_config
+    model = imitator.model
+    print(f'checkpoint {checkpoint}: iteration {imitator.meta.get("iteration")}, '
+          f'{imitator.meta.get("global_ticks", 0):,} training ticks, '
+          f'{imitator.meta.get("wall_s", 0) / 60:.1f} min; training aids: '
+          f'{imitator.meta.get("training_aids", "?")}')
+    report = {}
+    for label, motions in motion_sets.items():
+        library = build_library(motions, env_cfg.humanoid.control_rate_hz,
+                                env_cfg.humanoid.height_scale)
+        cfg = eval_env_config(env_cfg, len(motions))
+        results = {}
+        with ImitationEnv(cfg, library, auto_reset=False) as env:
+            results['imitator'] = evaluate(
+                lambda o: model.act_deterministic(torch.as_tensor(o, dtype=torch.float32))
+                .numpy(), env)
+        base_cfg = replace(cfg, action_mode='residual')
+        with ImitationEnv(base_cfg, library, auto_reset=False) as env:
+            results['PD-only baseline'] = evaluate(lambda o: np.zeros((len(o), 69)), env)
+        print(f'\n{label} ({len(motions)} motions, 0.5 m, no external force)')
+        print(f'{"policy":<26} {"Succ":>7} {"up (s)":>8} {"G-MPJPE":>9} {"MPJPE":>8} '
+              f'{"Vel":>7} {"Acc":>7}')
+        for name, result in results.items():
+            print(_row(name, result.summary()))
+        print('per motion, time up (s) imitator / baseline: ' + ', '.join(
+            f'{a.name.split(":", 1)[1]} {a.time_up_s:.1f}/{b.time_up_s:.1f}' for a, b in
+            zip(results['imitator'].motions, results['PD-only baseline'].motions)))
+        report[label] = {k: v.as_dict() for k, v in results.items()}
+    print('\nPHC on AMASS (published): Succ 98.9%, G-MPJPE 37.5 mm, Acc 3.3; the 11-joint '
+          'errors above are the paper\'s set, over the frames before a failure.')
+    if out_json:
+        with open(out_json, 'w') as f:
+            json.dump(report, f, indent=2)
+
+
+def main() -> None:
+    """Parse the command line and run one benchmark."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    sub = parser.add_subparsers(dest='bench', required=True)
+    thr = sub.add_parser('throughput')
+    thr.add_argument('--envs', type=int, nargs='+', default=[16, 64, 256])
+    thr.add_argument('--ticks', type=int, default=2048, help='ticks per run (all envs)')
+    thr.add_argument('--repeats', type=int, default=3)
+    ev = sub.add_parser('eval')
+    ev.add_argument('--checkpoint', required=True)
+    ev.add_argument('--motions', nargs='*', default=None,
+                    help='motion specs (default: the training set and a held-out set)')
+    ev.add_argument('--json', default=None, help='also write the results here')
+    args = parser.parse_args()
+    if args.bench == 'throughput':
+        bench_throughput(args.envs, args.ticks, args.repeats)
+    else:
+        sets = {'given motions': tuple(args.motions)} if args.motions else {
+            'training motions': DEFAULT_MOTIONS, 'held-out procedural seeds': HELD_OUT}
+        bench_eval(args.checkpoint, sets, args.json)
+
+
+if __name__ == '__main__':
+    main()
