@@ -23,11 +23,11 @@ import statistics
 import time
 
 import numpy as np
-from simxr_policy.core.env import EnvConfig, ImitationEnv
+from simxr_policy.core.env import ImitationEnv
 from simxr_policy.core.evaluate import evaluate
 from simxr_policy.core.imitator import Imitator
 from simxr_policy.core.networks import ActorCritic
-from simxr_policy.core.ppo import compute_gae, PPOConfig, ppo_update, RolloutBuffer
+from simxr_policy.core.ppo import compute_gae, ppo_update, PPOConfig, RolloutBuffer
 from simxr_policy.core.train import DEFAULT_MOTIONS, eval_env_config, load_library, TrainConfig
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.reference import build_library
@@ -123,7 +123,7 @@ def bench_eval(checkpoint: str, motion_sets: dict[str, tuple[str, ...]],
             zip(results['imitator'].motions, results['PD-only baseline'].motions)))
         report[label] = {k: v.as_dict() for k, v in results.items()}
     print('\nPHC on AMASS (published): Succ 98.9%, G-MPJPE 37.5 mm, Acc 3.3; the 11-joint '
-          'errors above are the paper\'s set, over the frames before a failure.')
+          "errors above are the paper's set, over the frames before a failure.")
     if out_json:
         with open(out_json, 'w') as f:
             json.dump(report, f, indent=2)

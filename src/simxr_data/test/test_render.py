@@ -88,8 +88,9 @@ def test_rendered_markers_land_where_cv2_fisheye_projects_them():
             g = geoms[0]
             m.geom_group[g] = scene.BODY_GROUP
             m.geom_type[g] = 2  # sphere
-            m.geom_size[g] = (0.003, 0, 0)
+            m.geom_size[g] = (0.005, 0, 0)
             m.geom_pos[g] = 0.0
+            m.geom_sameframe[g] = 0  # use geom_pos, not the body's inertial frame
             m.geom_rgba[g] = (1, 1, 1, 1)
             theta = math.radians(rng.uniform(5, 72))
             phi = rng.uniform(0, 2 * math.pi)
@@ -110,7 +111,6 @@ def test_rendered_markers_land_where_cv2_fisheye_projects_them():
             if len(us) == 0:
                 continue
             errors.append(np.hypot(us.mean() - uv[0], vs.mean() - uv[1]))
-            print(g, uv, us.mean(), vs.mean(), len(us), errors[-1])
     assert len(errors) >= 12, 'markers should be visible'
     assert np.mean(errors) < 0.35 and max(errors) < 0.8, errors
 

@@ -1,7 +1,7 @@
 """
 ``simxr train imitator``: PPO training of the motion imitator (teacher).
 
-    simxr train imitator --config src/simxr_policy/config/imitator.yaml \\
+    simxr train imitator --config src/simxr_policy/config/imitator.yaml
         --out out/train/imitator --set env.num_envs=64 --set ppo.lr=2e-4 [--resume]
 
 The config file holds the fields of ``TrainConfig`` (``core/train.py``); ``--set key=value``

@@ -125,3 +125,18 @@ def test_tf_tree_of_the_avatar(spinner, wait_for, motion_file):
     knee = transforms['L_Knee'].transform.translation
     assert np.linalg.norm([knee.x, knee.y, knee.z]) == pytest.approx(
         np.linalg.norm(smpl.OFFSETS[smpl.body_index('L_Knee')]), rel=1e-3)
+
+
+def test_realtime_mode_holds_the_last_target_and_counts_late_ticks(spinner, wait_for,
+                                                                   motion_file):
+    sim = spinner.add(SimNode(context=spinner.executor.context, parameter_overrides=[
+        Parameter('motions', value=[str(motion_file)]),
+        Parameter('mode', value='realtime'),
+        Parameter('publish_markers', value=False)]))
+    client = Client(spinner)
+    # Nobody commands: the timer still ticks, each tick late, holding the reset pose.
+    wait_for(lambda: bool(client.states) and client.states[-1].tick >= 6, timeout=10,
+             message='realtime ticks without commands')
+    assert sim.loop.stats.late_ticks >= 6
+    assert sim.loop.stats.commands_rejected == 0
+    assert client.states[-1].body_poses[0].position.z > 0.8

@@ -288,6 +288,9 @@ def build_scene(height_scale: float = 1.0, offscreen: tuple[int, int] = (640, 48
                           contype=0, conaffinity=0, group=HEAD_GROUP)
             head_names.append('headset')
     model = spec.compile()
+    # The sky is turned per frame through geom_quat: make kinematics read it (a geom whose
+    # frame coincides with its body's is otherwise copied from the body).
+    model.geom_sameframe[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, 'sky')] = 0
     gid = lambda n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)  # noqa: E731
     mid = lambda n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_MATERIAL, n)  # noqa: E731
     tid = lambda n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXTURE, n)  # noqa: E731

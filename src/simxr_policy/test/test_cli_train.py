@@ -1,0 +1,50 @@
+"""``simxr train imitator``: parser, config file + overrides, bad keys, a tiny run."""
+
+import argparse
+from pathlib import Path
+
+import pytest
+from simxr_policy.cli_train import build_config, register
+from simxr_policy.errors import PolicyConfigError
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'imitator.yaml'
+
+
+def _parser():
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers(dest='command', required=True))
+    return parser
+
+
+def test_config_file_and_overrides():
+    config = build_config(str(CONFIG), ['env.num_envs=8', 'ppo.lr=1e-4',
+                                        'network.actor_hidden=[64, 64]',
+                                        'motions=[procedural:stand:2]'])
+    assert config.env.num_envs == 8 and config.ppo.lr == 1e-4
+    assert config.network.actor_hidden == (64, 64)
+    assert config.motions == ('procedural:stand:2',)
+    assert config.env.reward.w_pos == 0.5
+
+
+def test_bad_keys_and_values_are_named():
+    with pytest.raises(PolicyConfigError, match='env.bogus'):
+        build_config(None, ['env.bogus=1'])
+    with pytest.raises(PolicyConfigError, match='ppo.epochs'):
+        build_config(None, ['ppo.epochs=many'])
+
+
+def test_tiny_run_through_the_command(tmp_path, capsys):
+    args = _parser().parse_args([
+        'train', 'imitator', '--out', str(tmp_path / 'run'),
+        '--set', 'motions=[procedural:stand:1]', '--set', 'total_iterations=2',
+        '--set', 'env.num_envs=2', '--set', 'env.num_workers=1',
+        '--set', 'ppo.rollout_steps=4', '--set', 'sampler.eval_every=1',
+        '--set', 'network.actor_hidden=[16]', '--set', 'network.critic_hidden=[16]'])
+    assert args.run(args) == 0
+    out = capsys.readouterr().out
+    assert 'pos=' in out and 'succ' in out and 'done: 2 iterations' in out
+    assert (tmp_path / 'run' / 'learning_curve.png').is_file()
+    assert (tmp_path / 'run' / 'final.safetensors').is_file()
+    bad = _parser().parse_args(['train', 'imitator', '--set', 'env.num_envs=0',
+                                '--out', str(tmp_path / 'bad')])
+    assert bad.run(bad) == 2
