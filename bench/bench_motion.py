@@ -22,6 +22,8 @@ from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.motion.metrics import bone_direction_errors, root_relative_position_errors
 from simxr_sim.core.motion.retarget import PRIMARY_CHILD
 
+DEFAULT_BANDAI = Path(__file__).resolve().parents[2] / 'shared' / 'motions' / 'bandai'
+
 
 def _quality(motion, res):
     names = smpl.BODY_NAMES
@@ -44,7 +46,7 @@ def _quality(motion, res):
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--bandai', default='/work/shared/motions/bandai')
+    ap.add_argument('--bandai', default=str(DEFAULT_BANDAI))
     ap.add_argument('--every', type=int, default=1, help='use every K-th clip (1: all)')
     args = ap.parse_args()
     root = Path(args.bandai)

@@ -88,7 +88,7 @@ def _randomization(args: argparse.Namespace) -> Any:
     if unknown:
         raise RenderConfigError(f'unknown randomization factor(s) {", ".join(unknown)}; '
                                 f'choose from {", ".join(_factor_names())}')
-    return RandomizationConfig(**{f: False for f in off})
+    return RandomizationConfig(**dict.fromkeys(off, False))
 
 
 def _fmt_time(seconds: float) -> str:
@@ -306,4 +306,3 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == '__main__':
     sys.exit(main())
-

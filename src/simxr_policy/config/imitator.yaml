@@ -18,7 +18,7 @@ motions:
 total_iterations: 1400
 max_wall_minutes: 40
 checkpoint_every: 25
-torch_threads: 2
+torch_threads: 1            # 2 threads: 1.0 -> 5-11 s per update when the cores are shared
 env:
   num_envs: 64
   num_workers: 0            # 0: one physics process per CPU core
@@ -42,8 +42,10 @@ ppo:
   rollout_steps: 32
   epochs: 4
   minibatches: 4
-  lr: 3.0e-4
-  lr_final: 3.0e-5
+  lr_schedule: adaptive     # rl_games / PHC: keep the update's KL near target_kl
+  target_kl: 0.01
+  lr: 1.0e-4
+  lr_final: 1.0e-6
   gamma: 0.97
   gae_lambda: 0.95
   clip: 0.2
@@ -53,7 +55,7 @@ ppo:
 network:
   actor_hidden: [512, 256]
   critic_hidden: [512, 256]
-  init_log_std: -1.6
+  init_log_std: -2.3        # std 0.1 x residual_scale 0.5 = 0.05 rad of exploration noise
 sampler:
   enabled: true
   boost: 3.0

@@ -1,9 +1,11 @@
 """PPO pieces: GAE, running normalizer, rollout buffer, LR schedule, a tiny learning task."""
 
 import numpy as np
+import pytest
 from simxr_policy.core.networks import ActorCritic, NetworkConfig, RunningNorm
-from simxr_policy.core.ppo import (compute_gae, learning_rate, ppo_update, PPOConfig,
-                                   RolloutBuffer)
+from simxr_policy.core.ppo import (adapt_learning_rate, compute_gae, learning_rate, ppo_update,
+                                   PPOConfig, RolloutBuffer)
+from simxr_policy.errors import PolicyConfigError
 import torch
 
 
@@ -89,3 +91,14 @@ def test_ppo_improves_a_contextual_bandit():
         ppo_update(model, opt, buf.flat(adv, ret), cfg)
         means.append(np.mean(rewards))
     assert np.mean(means[-5:]) > np.mean(means[:5]) + 0.3
+
+
+def test_adaptive_learning_rate_follows_the_kl():
+    cfg = PPOConfig(lr=1e-4, lr_final=1e-6, target_kl=0.01)
+    assert adapt_learning_rate(cfg, 1e-4, 0.05) == pytest.approx(1e-4 / 1.5)
+    assert adapt_learning_rate(cfg, 1e-4, 0.001) == pytest.approx(1.5e-4)
+    assert adapt_learning_rate(cfg, 1e-4, 0.01) == 1e-4
+    assert adapt_learning_rate(cfg, 1e-6, 1.0) == 1e-6
+    assert adapt_learning_rate(cfg, 1e-3, 0.0) == 1e-3
+    with pytest.raises(PolicyConfigError, match='lr_schedule'):
+        PPOConfig(lr_schedule='cosine')

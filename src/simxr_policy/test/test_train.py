@@ -24,7 +24,7 @@ def test_resume_is_exact(tmp_path, tiny_config):
     a, b = _weights(full.checkpoint), _weights(resumed.checkpoint)
     assert a.keys() == b.keys()
     assert all(torch.equal(a[k], b[k]) for k in a)
-    rows = [json.loads(x) for x in (tmp_path / 'part' / 'scalars.jsonl').read_text().split()]
+    rows = [json.loads(x) for x in (tmp_path / 'part' / 'scalars.jsonl').read_text().splitlines()]
     assert [r['iteration'] for r in rows] == [0, 1, 2, 3]
     assert {'reward/pos', 'reward/power', 'episode/length', 'eval/success_rate'} <= \
         set(rows[1])

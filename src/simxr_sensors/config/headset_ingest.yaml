@@ -23,7 +23,7 @@ headset_ingest:
     sync:
       slop_s: 0.005                  # largest spread of camera stamps in one frame set
       queue_size: 8                  # open frame sets at most
-      deadline_s: 0.05               # wall s a set waits for a late camera / its pose; 0: off
+      deadline_s: 0.1                # wall s a set waits for a late camera / its pose; 0: off
                                      # (use 0 with the bag player's lockstep mode)
       stamp_horizon_s: 0.1           # give up on a camera once others are this far ahead
       pose_interpolate: true         # interpolate the pose at the camera stamp

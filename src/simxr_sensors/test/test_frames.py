@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from simxr_sensors.core.frames import (axes_matrix, CONVENTIONS, ConventionError,
+from simxr_sensors.core.frames import (axes_matrix, ConventionError, CONVENTIONS,
                                        get_convention, matrix_to_quat, quat_to_matrix)
 
 

@@ -52,8 +52,8 @@ def stamp(k):
 def true_pose(k):
     """Return position and quaternion (wxyz) of frame k: walking forward, turning left."""
     yaw = 0.02 * k
-    return np.array([0.5 + 0.03 * k, 0.2, 1.6]), np.array([math.cos(yaw / 2), 0, 0,
-                                                            math.sin(yaw / 2)])
+    quat = np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)])
+    return np.array([0.5 + 0.03 * k, 0.2, 1.6]), quat
 
 
 def raw_image(k, c, shape):
@@ -290,10 +290,10 @@ def test_calibrate_service_applies_and_saves(headset_bag, tmp_path, ros_context,
             float(v) for v in [0.0, 0.05, 0.0] + rng.uniform(-0.002, 0.002, 3))
         msg.pose.orientation.w = 1.0
         pub_pose.publish(msg)
+        wait_for(lambda: node.stats.poses == k + 1, message=f'pose {k}')
         if future.done():
             break
-    wait_for(lambda: node.stats.poses >= 45, message=f"poses {node.stats.poses} {node.detector.reason} {node.stats.rejected}")
-    wait_for(future.done, message="calibration response")
+    wait_for(future.done, message='calibration response')
     response = future.result()
     assert response.success, response.message
     expected = avatar_headset_height(1.0, rig.head_offset.xyz[2])

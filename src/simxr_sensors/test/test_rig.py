@@ -7,10 +7,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-import yaml
-
 from simxr_sensors.core.rig import (available_rigs, find_rig, load_rig, project_points,
                                     rig_from_dict, RigError, unproject_pixels)
+import yaml
 
 RIGS = Path(__file__).resolve().parents[1] / 'config' / 'rigs'
 

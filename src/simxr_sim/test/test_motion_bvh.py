@@ -10,10 +10,14 @@ from simxr_sim.core.motion.metrics import bone_direction_errors
 from simxr_sim.core.motion.retarget import PRIMARY_CHILD
 from simxr_sim.core.motion.rotations import axis_angle_to_mat, euler_to_mat
 
-BANDAI = Path('/work/shared/motions/bandai')
+# The shared mocap beside the repository (absent on a user's machine: those tests skip).
+BANDAI = Path(__file__).resolve().parents[3].parent / 'shared' / 'motions' / 'bandai'
 PAIRS = [(i, smpl.body_index(c)) for i, n in enumerate(smpl.BODY_NAMES)
          if (c := PRIMARY_CHILD[n]) is not None]
 LIMB_PAIRS = [p for p in PAIRS if p[0] != 0]
+TRUNK = {smpl.body_index(a) for pair in mo.retarget.TRUNK_BONES for a in pair}
+LIMB_ONLY_PAIRS = [p for p in LIMB_PAIRS if not (p[0] in TRUNK and p[1] in TRUNK)]
+
 
 SIMPLE = """HIERARCHY
 ROOT Hips
@@ -130,7 +134,8 @@ def test_retarget_other_skeleton_unaligned_axes(walk):
     b = mo.parse_bvh(mo.format_bvh(mo.motion_to_bvh(
         walk, order='ZYX', up='y', units='cm', names=names, bone_scale=scale,
         frame_rotations=q)))
-    r = mo.retarget_bvh_detailed(b, mo.RetargetConfig(ground=False))
+    # Aimed with SMPL's own rest offsets, every mapped bone points exactly like the source's.
+    r = mo.retarget_bvh_detailed(b, mo.RetargetConfig(ground=False, trunk_rest='smpl'))
     assert r.joint_map['L_Knee'] == 'mixamorig:LeftLeg'
     assert 'L_Thorax' not in r.joint_map
     src, _ = b.fk()
@@ -140,6 +145,11 @@ def test_retarget_other_skeleton_unaligned_axes(walk):
               if smpl.BODY_NAMES[a] in r.joint_map and smpl.BODY_NAMES[c] in r.joint_map]
     err = bone_direction_errors(r.motion, aim, direct)
     assert err.max() < 0.5, err.max(axis=0)
+    # The default ('auto': this zero pose is no posture, so an upright trunk) leaves the
+    # limbs exact and changes only the trunk's aim.
+    auto = mo.retarget_bvh_detailed(b, mo.RetargetConfig(ground=False))
+    limbs = [p for p in direct if p in LIMB_ONLY_PAIRS]
+    assert bone_direction_errors(auto.motion, aim, limbs).max() < 0.5
     # Unmapped thorax: the chest-to-shoulder line still points the right way.
     pos, _ = mo.fk(r.motion)
     c, s = smpl.body_index('Chest'), smpl.body_index('L_Shoulder')
@@ -178,3 +188,15 @@ def test_bandai_clips_retarget():
         assert np.median(err) < 2.0
         pos, _ = mo.fk(r.motion)
         assert np.all(pos[:, 15, 2] > pos[:, 0, 2] - 0.3)  # mostly upright
+
+
+@pytest.mark.skipif(not BANDAI.is_dir(), reason='shared Bandai clips not present')
+def test_bandai_heads_look_ahead_not_up():
+    """The headset rides on the head: its mean elevation must be a person's, not the sky's."""
+    clips = sorted(BANDAI.glob('*/*walk*.bvh'))[:6]
+    elevations = []
+    for clip in clips:
+        pos, rot = mo.fk(mo.import_bvh(clip))
+        forward = rot[:, smpl.body_index('Head'), :, 0]
+        elevations.append(np.degrees(np.arcsin(forward[:, 2])).mean())
+    assert -30.0 < np.median(elevations) < 5.0, elevations

@@ -5,18 +5,17 @@ import pytest
 from simxr_sim.core.motion import motion as motion_lib
 from simxr_sim.core.motion.rotations import mat_to_quat
 from simxr_sim.core.reference import build_library
-import yaml
-
 from simxr_teleop.core.retarget import RetargetConfig, Retargeter, RobotKinematics
 from simxr_teleop.core.robot import (available_robots, build_model, description_path,
                                      load_description, ModelOptions)
 from simxr_teleop.core.sim_robot import SimRobot
 from simxr_teleop.errors import RetargetError, RobotDescriptionError
+import yaml
 
 
 @pytest.fixture(scope='module')
 def reach():
-    """A reaching motion of the avatar (arms, trunk and legs move) at 30 Hz."""
+    """Return a reaching motion of the avatar (arms, trunk and legs move) at 30 Hz."""
     spec = 'procedural:reach:3'
     return build_library([spec], 30.0)[spec]
 

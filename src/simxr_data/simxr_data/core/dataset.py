@@ -92,7 +92,7 @@ class DatasetConfig:
     max_frames: int = 0
     topic_prefix: str = '/headset'
     chunk_size: int = 1 << 20
-    license: str = ''
+    license: str = ''  # noqa: A003 - the manifest field's name
 
     def __post_init__(self) -> None:
         """Check the values; each message names the field."""

@@ -21,7 +21,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from simxr_data.core import fisheye, scene
-from simxr_data.core.randomization import (FrameRandomization, default_frame, floor_texture,
+from simxr_data.core.randomization import (default_frame, floor_texture, FrameRandomization,
                                            postprocess, rotvec_to_matrix, sky_texture)
 from simxr_data.errors import RenderConfigError
 from simxr_sensors.core.rig import CameraModel, matrix_to_quat_wxyz, Rig
@@ -139,8 +139,8 @@ class EgocentricRenderer:
 
     # -- pose ---------------------------------------------------------------------------------
 
-    def set_pose(self, body_pos: np.ndarray, body_quat: np.ndarray) -> tuple[np.ndarray,
-                                                                                 np.ndarray]:
+    def set_pose(self, body_pos: np.ndarray,
+                 body_quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """
         Pose the humanoid: world positions (24, 3) and wxyz quaternions (24, 4), SMPL order.
 
@@ -200,6 +200,7 @@ class EgocentricRenderer:
         mj.mj_camlight(m, self.data)
 
     def _upload(self, tex: int, image: np.ndarray) -> None:
+        self._gl.make_current()  # another renderer may have taken (or freed) the context
         adr = int(self.model.tex_adr[tex])
         self.model.tex_data[adr:adr + image.size] = image.reshape(-1)
         self._mj.mjr_uploadTexture(self.model, self._context, tex)

@@ -94,8 +94,8 @@ def _plan_camera(index: int, cam: CameraModel, supersample: float, max_face: int
         z = np.maximum(local[..., 2], 1e-6)
         a, b = local[..., 0] / z, local[..., 1] / z
         # Density: tangent-plane step between neighbouring fisheye pixels on this face.
-        da = np.hypot(np.diff(a, axis=1, append=a[:, -1:]), np.diff(b, axis=1,
-                                                                   append=b[:, -1:]))
+        da = np.hypot(np.diff(a, axis=1, append=a[:, -1:]),
+                      np.diff(b, axis=1, append=b[:, -1:]))
         db = np.hypot(np.diff(a, axis=0, append=a[-1:]), np.diff(b, axis=0, append=b[-1:]))
         step = np.minimum(np.where(da > 0, da, np.inf), np.where(db > 0, db, np.inf))[mask]
         pitch = float(np.percentile(step[np.isfinite(step)], 5)) / supersample

@@ -65,12 +65,12 @@ def contact_sheet(rig: Rig, motions: Sequence[tuple[str, object]], frames_per_mo
     import cv2
     rows = []
     with EgocentricRenderer(rig, config) as renderer:
-        for name, track in motions:
+        for row, (name, track) in enumerate(motions):
             n = track.num_frames
             picks = np.linspace(0, n - 1, frames_per_motion).round().astype(int)
             for i in picks:
-                rand = None if randomization is None else sample(randomization, (seed, int(i)),
-                                                                 len(renderer.cameras))
+                rand = None if randomization is None else sample(
+                    randomization, (seed, row, int(i)), len(renderer.cameras))
                 frame = renderer.render(track.body_pos[i], track.body_quat[i], rand)
                 views = annotate(renderer, frame.images, frame.headset_pos, frame.headset_quat,
                                  track.body_pos[i])
@@ -78,7 +78,7 @@ def contact_sheet(rig: Rig, motions: Sequence[tuple[str, object]], frames_per_mo
                 views = [np.pad(v, ((0, height - v.shape[0]), (0, 0), (0, 0))) for v in views]
                 if third_person:
                     tp = renderer.render_third_person(track.body_pos[i], track.body_quat[i],
-                                                      size=(240, 320))
+                                                      size=(240, 320), rand=rand)
                     tp = cv2.resize(cv2.cvtColor(tp, cv2.COLOR_RGB2BGR),
                                     (int(round(320 * height / 240)), height))
                     _label(tp, f'{name} #{int(i)}')

@@ -76,7 +76,8 @@ def _pattern(kind: int, rng: np.random.Generator) -> np.ndarray:
         v = 0.5 * (np.sin(2 * math.pi * x / period) > 0.3) + 0.5 * (
             np.sin(2 * math.pi * y / period) > 0.3)
     elif kind == 4:  # dots
-        v = ((((x / period) % 1 - 0.5) ** 2 + ((y / period) % 1 - 0.5) ** 2) > 0.09).astype(float)
+        dots = ((x / period) % 1 - 0.5) ** 2 + ((y / period) % 1 - 0.5) ** 2
+        v = (dots > 0.09).astype(float)
     elif kind == 5:  # fabric noise
         v = rng.uniform(0.0, 1.0, (n, n))
     elif kind == 6:  # diagonal stripes
@@ -107,7 +108,7 @@ def _add_patterns(spec: mujoco.MjSpec) -> list[str]:
 
 
 def _sphere_mesh(n: int = 12) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Unit sphere seen from inside (inward winding) with equirectangular texcoords."""
+    """Return a unit sphere seen from inside (inward winding), equirectangular texcoords."""
     th = np.linspace(0.0, math.pi, n + 1)
     ph = np.linspace(0.0, 2.0 * math.pi, 2 * n + 1)
     t, p = np.meshgrid(th, ph, indexing='ij')
@@ -161,8 +162,8 @@ def _add_world(spec: mujoco.MjSpec) -> None:
     # Third size value = grid spacing when drawn: below 1 software rendering crawls; the
     # lights are directional, so a coarse grid (8 x 8 quads) loses nothing.
     spec.worldbody.add_geom(name='floor', type=mujoco.mjtGeom.mjGEOM_PLANE,
-                            size=[FLOOR_HALF, FLOOR_HALF, FLOOR_HALF / 4.0], material='floor', contype=0,
-                            conaffinity=0, group=WORLD_GROUP)
+                            size=[FLOOR_HALF, FLOOR_HALF, FLOOR_HALF / 4.0], material='floor',
+                            contype=0, conaffinity=0, group=WORLD_GROUP)
     for k in range(NUM_LIGHTS):
         spec.worldbody.add_light(name=f'light{k}', type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
                                  pos=[0.0, 0.0, 5.0], dir=[0.3, 0.2, -1.0], castshadow=False,

@@ -31,7 +31,7 @@ class NetworkConfig:
 
     actor_hidden: tuple[int, ...] = (512, 256)
     critic_hidden: tuple[int, ...] = (512, 256)
-    init_log_std: float = -1.6
+    init_log_std: float = -2.3
     obs_clip: float = 5.0
 
     def __post_init__(self) -> None:

@@ -26,8 +26,12 @@ class PPOConfig:
         rollout_steps: ticks per environment per iteration.
         epochs: passes over a rollout per update.
         minibatches: minibatches per epoch.
-        lr, lr_final: Adam learning rate, decayed linearly to ``lr_final`` over
-            ``total_iterations`` of the run.
+        lr_schedule: 'adaptive' (rl_games / PHC: divide the rate by 1.5 when the last
+            update's KL exceeded 2 ``target_kl``, multiply by 1.5 below half of it, within
+            [``lr_final``, 10 ``lr``]) or 'linear' (from ``lr`` to ``lr_final`` over
+            ``total_iterations``).
+        lr, lr_final: Adam learning rate (initial) and its floor / final value.
+        target_kl: the adaptive schedule's KL target per update.
         gamma, gae_lambda: discount and GAE lambda.
         clip: policy ratio clip.
         value_clip: value change clip (None: plain MSE).
@@ -38,10 +42,12 @@ class PPOConfig:
     """
 
     rollout_steps: int = 32
+    lr_schedule: str = 'adaptive'
+    target_kl: float = 0.01
     epochs: int = 4
     minibatches: int = 4
-    lr: float = 3e-4
-    lr_final: float = 3e-5
+    lr: float = 1e-4
+    lr_final: float = 1e-6
     gamma: float = 0.97
     gae_lambda: float = 0.95
     clip: float = 0.2
@@ -59,14 +65,28 @@ class PPOConfig:
         if not (0.0 < self.gamma <= 1.0 and 0.0 <= self.gae_lambda <= 1.0):
             raise PolicyConfigError(f'PPOConfig.gamma = {self.gamma} must lie in (0, 1] and '
                                     f'gae_lambda = {self.gae_lambda} in [0, 1]')
-        if not (self.lr > 0.0 and self.lr_final >= 0.0 and self.clip > 0.0):
-            raise PolicyConfigError('PPOConfig.lr and clip must be > 0, lr_final >= 0')
+        if not (self.lr > 0.0 and self.lr_final >= 0.0 and self.clip > 0.0 and
+                self.target_kl > 0.0):
+            raise PolicyConfigError('PPOConfig.lr, clip and target_kl must be > 0, lr_final '
+                                    '>= 0')
+        if self.lr_schedule not in ('adaptive', 'linear'):
+            raise PolicyConfigError(f'PPOConfig.lr_schedule = {self.lr_schedule!r}; use '
+                                    "'adaptive' or 'linear'")
 
 
 def learning_rate(config: PPOConfig, iteration: int, total_iterations: int) -> float:
     """Linear decay from ``lr`` at iteration 0 to ``lr_final`` at ``total_iterations``."""
     frac = min(max(iteration / max(total_iterations, 1), 0.0), 1.0)
     return config.lr + frac * (config.lr_final - config.lr)
+
+
+def adapt_learning_rate(config: PPOConfig, lr: float, approx_kl: float) -> float:
+    """Next rate of the adaptive schedule after an update with KL ``approx_kl``."""
+    if approx_kl > 2.0 * config.target_kl:
+        return max(lr / 1.5, config.lr_final)
+    if approx_kl < 0.5 * config.target_kl:
+        return min(lr * 1.5, 10.0 * config.lr)
+    return lr
 
 
 def compute_gae(rewards: torch.Tensor, values: torch.Tensor, dones: torch.Tensor,

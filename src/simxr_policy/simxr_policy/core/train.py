@@ -31,7 +31,8 @@ from simxr_policy.core.config_io import to_dict
 from simxr_policy.core.env import EnvConfig, ImitationEnv
 from simxr_policy.core.evaluate import EvalResult, evaluate
 from simxr_policy.core.networks import ActorCritic, NetworkConfig
-from simxr_policy.core.ppo import compute_gae, learning_rate, ppo_update, PPOConfig, RolloutBuffer
+from simxr_policy.core.ppo import (adapt_learning_rate, compute_gae, learning_rate, ppo_update,
+                                   PPOConfig, RolloutBuffer)
 from simxr_policy.core.reward import TERMS
 from simxr_policy.core.sampler import HardNegativeSampler, SamplerConfig
 from simxr_policy.core.termination import EVAL_DISTANCE
@@ -68,7 +69,7 @@ class TrainConfig:
     total_iterations: int = 1000
     max_wall_minutes: float | None = None
     checkpoint_every: int = 25
-    torch_threads: int = 2
+    torch_threads: int = 1
     env: EnvConfig = field(default_factory=EnvConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
@@ -146,6 +147,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     model = ActorCritic(config.env.obs_size, smpl.NUM_DOF, config.network)
     optimizer = torch.optim.Adam(model.parameters(), lr=config.ppo.lr, eps=1e-5)
     start_iteration, global_ticks, wall_before, last_eval = 0, 0, 0.0, None
+    lr = config.ppo.lr
 
     # --- resume ---------------------------------------------------------------------------
     if resume and (out / LAST).is_file():
@@ -162,6 +164,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
         sampler.load_state_dict(state.meta['sampler'])
         start_iteration, global_ticks = state.meta['iteration'], state.meta['global_ticks']
         wall_before, last_eval = state.meta['wall_s'], state.meta['metrics'].get('eval')
+        lr = state.meta['lr']
         progress(f'resumed {out / LAST} at iteration {start_iteration}')
     (out / 'config.yaml').write_text(yaml.safe_dump(to_dict(config), sort_keys=False))
     scalars = _Scalars(out / 'scalars.jsonl', start_iteration)
@@ -173,7 +176,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                 'iteration': iteration, 'global_ticks': global_ticks,
                 'wall_s': wall_before + time.perf_counter() - t_start,
                 'numpy_rng': rng.bit_generator.state, 'sampler': sampler.state_dict(),
-                'metrics': {'eval': last_eval}, 'training_aids': 'none'}
+                'metrics': {'eval': last_eval}, 'training_aids': 'none', 'lr': lr}
         return ckpt.save(out / name, model, meta, optimizer, torch.get_rng_state())
 
     t_start = time.perf_counter()
@@ -188,7 +191,8 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
         obs = env.reset_all(rng)
         for iteration in range(start_iteration, config.total_iterations):
             t_iter = time.perf_counter()
-            lr = learning_rate(cfg_ppo, iteration, config.total_iterations)
+            if cfg_ppo.lr_schedule == 'linear':
+                lr = learning_rate(cfg_ppo, iteration, config.total_iterations)
             for group in optimizer.param_groups:
                 group['lr'] = lr
 
@@ -244,12 +248,15 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
             t_update = time.perf_counter()
             stats = ppo_update(model, optimizer, buffer.flat(adv, ret), cfg_ppo)
             t_update = time.perf_counter() - t_update
+            if cfg_ppo.lr_schedule == 'adaptive':
+                lr = adapt_learning_rate(cfg_ppo, lr, stats['approx_kl'])
 
             # 4. Log.
             ep_ret = float(np.mean(finished_ret)) if finished_ret else float('nan')
             ep_len = float(np.mean(finished_len)) if finished_len else float('nan')
             row = {'iteration': iteration, 'ticks': global_ticks,
-                   'wall_s': wall_before + time.perf_counter() - t_start, 'lr': lr,
+                   'wall_s': wall_before + time.perf_counter() - t_start,
+                   'lr': optimizer.param_groups[0]['lr'],
                    'reward/total': float(buffer.rewards.mean()),
                    **{f'reward/{k}': v / steps for k, v in term_sums.items()},
                    'episode/return': ep_ret, 'episode/length': ep_len,

@@ -4,9 +4,12 @@ Imitator policy node: answers every humanoid state with the trained imitator's P
 Like the PD-only baseline node it subscribes ``humanoid_state`` and publishes ``pd_target``
 for the same tick (lockstep or real time), and loads the same ``motions`` as the sim; the
 imitator sees the state and the reference's next frame and outputs a residual over the
-reference pose. ``checkpoint`` is a file written by ``simxr train imitator`` (refused with
-a clear error if it was trained on another humanoid or by other code).
+reference pose. ``checkpoint`` is a file written by ``simxr train imitator`` (empty: the
+imitator shipped with the package; refused with a clear error if it was trained on another
+humanoid or by other code).
 """
+
+from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -22,7 +25,14 @@ from simxr_sim.core.reference import build_library
 from simxr_sim.errors import SimError
 from simxr_sim.nodes.sim_node import STATE_QOS
 
-DEFAULT_CHECKPOINT = 'src/simxr_policy/checkpoints/imitator_procedural.safetensors'
+SHIPPED_CHECKPOINT = 'imitator_procedural.safetensors'
+
+
+def shipped_checkpoint() -> str:
+    """Return the path of the imitator shipped in ``share/simxr_policy/checkpoints``."""
+    from ament_index_python.packages import get_package_share_directory
+    return str(Path(get_package_share_directory('simxr_policy')) / 'checkpoints' /
+               SHIPPED_CHECKPOINT)
 
 
 class ImitatorNode(Node):
@@ -30,7 +40,7 @@ class ImitatorNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('imitator', **kwargs)
-        path = str(self.declare_parameter('checkpoint', DEFAULT_CHECKPOINT).value)
+        path = str(self.declare_parameter('checkpoint', '').value) or shipped_checkpoint()
         motions = list(self.declare_parameter('motions', ['procedural:walk']).value)
         rate = float(self.declare_parameter('control_rate_hz', 30.0).value)
         height_scale = float(self.declare_parameter('height_scale', 1.0).value)

@@ -195,8 +195,8 @@ class StillDetector:
         mean_q = quats.mean(axis=0)
         mean_q /= np.linalg.norm(mean_q)
         pos_dev = float(np.max(np.linalg.norm(positions - mean_p, axis=1)))
-        rot_dev = math.degrees(float(np.max(2.0 * np.arccos(np.clip(np.abs(quats @ mean_q),
-                                                                  0.0, 1.0)))))
+        cos_half = np.clip(np.abs(quats @ mean_q), 0.0, 1.0)
+        rot_dev = math.degrees(float(np.max(2.0 * np.arccos(cos_half))))
         tilt = tilt_deg(mean_q)
         if pos_dev > cfg.still_max_position_m:
             self.reason = f'moving: {pos_dev * 100:.1f} cm from the mean position'

@@ -59,7 +59,7 @@ class PreprocessConfig:
             raise SensorsError(f'preprocess.interpolation = {self.interpolation!r}: use '
                                f'{", ".join(_INTERPOLATION)}')
         if self.width < 0 or self.height < 0:
-            raise SensorsError('preprocess.width and height must be >= 0 (0: the rig\'s)')
+            raise SensorsError("preprocess.width and height must be >= 0 (0: the rig's)")
 
     def output_size(self, rig: Rig) -> tuple[int, int]:
         """Return (width, height) of the views for ``rig``."""

@@ -27,9 +27,8 @@ from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
-import yaml
-
 from simxr_sensors.errors import SensorsError
+import yaml
 
 #: Distortion model name of ``sensor_msgs/CameraInfo`` for OpenCV fisheye lenses.
 EQUIDISTANT = 'equidistant'
@@ -550,7 +549,7 @@ def _camera(reader: _Reader) -> RigCamera:
 
 
 def _check_lens(cam: RigCamera, where: str) -> None:
-    """The lens must map angles to radii monotonically over the whole image."""
+    """Check that the lens maps angles to radii monotonically over the whole image."""
     model = cam.native_model()
     corners = np.array([[-0.5, -0.5], [cam.width - 0.5, -0.5], [-0.5, cam.height - 0.5],
                         [cam.width - 0.5, cam.height - 0.5]])
@@ -568,7 +567,7 @@ def _check_lens(cam: RigCamera, where: str) -> None:
             f'{where}: impossible lens: distortion {list(cam.distortion)} with fx {cam.fx:g} '
             f'cannot reach the image edge (needs theta_d {theta_d_max:.3f}, the model turns '
             f'back or stops at {reach:.3f} rad); check fx/fy and the coefficients, or set '
-            'valid_radius_px to the lens\' image circle')
+            "valid_radius_px to the lens' image circle")
     if model.max_theta() > math.radians(175.0):
         raise RigError(f'{where}: the lens would see {math.degrees(model.max_theta()):.0f} deg '
                        'off axis; a camera of this project sees at most 175 deg (set '
@@ -588,11 +587,11 @@ def rig_from_dict(data: Any, where: str = 'rig') -> Rig:
     th = training.number('height', 8, 4096)
     upright = training.raw('upright') if training.has('upright') else False
     if not isinstance(upright, bool):
-        raise RigError(f'{training.where}: field \'upright\' must be true or false')
+        raise RigError(f"{training.where}: field 'upright' must be true or false")
     training.finish()
     raw_cams = reader.raw('cameras')
     if not isinstance(raw_cams, list) or not raw_cams:
-        raise RigError(f'{where}: field \'cameras\' must be a non-empty list of cameras')
+        raise RigError(f"{where}: field 'cameras' must be a non-empty list of cameras")
     cams = []
     for i, item in enumerate(raw_cams):
         label = item.get('name', i) if isinstance(item, Mapping) else i

@@ -25,12 +25,17 @@ Algorithm. Open sets are kept in stamp order, at most ``queue_size``. On each in
 oldest sets are examined in order; a set is *final* when
 
 1. every camera has a frame in it, or has delivered a frame stamped after the set's window
-   (its frame for this set will never come: frames of one camera arrive in stamp order), and
-   the pose at its stamp is known (a pose at or after the stamp has arrived); or
+   (its frame for this set will never come: frames of one camera arrive in stamp order), or
+   is given up on because every camera present in the set has already delivered a frame
+   ``stamp_horizon_s`` of sensor time later (a dead camera, at any replay speed); and the
+   pose at its stamp is known (a pose at or after the stamp has arrived); or
 2. it is *overdue*: it has waited ``deadline_s`` of wall time since it opened (0: never; use
-   0 in lockstep replay so the output does not depend on CPU speed), or some camera is
-   already ``stamp_horizon_s`` of sensor time past its stamp (a dead camera, in any replay
-   speed), or more than ``queue_size`` sets are open.
+   0 in lockstep replay so the output does not depend on CPU speed), or more than
+   ``queue_size`` sets are open.
+
+Only sensor time between cameras decides without the wall clock; the pose is never given up
+on by sensor time, because an executor may deliver one topic's messages well behind another's
+(a subscription starved under load) without any of them being lost.
 
 Final sets leave in stamp order: an observation (views, validity, interpolated pose) or a
 drop (``stale_pose``, ``too_few_views``). The node calls ``poll`` from a timer so that
@@ -66,8 +71,8 @@ class SyncConfig:
         queue_size: most frame sets open at once; the oldest is finalized beyond it.
         deadline_s: wall time a set waits for missing cameras or its pose (s); 0: no wall
             deadline (lockstep replay).
-        stamp_horizon_s: a set stops waiting once a camera is this far past its stamp
-            (sensor time, s).
+        stamp_horizon_s: a set stops waiting for a missing camera once every camera present in
+            it is this far past its stamp (sensor time, s).
         pose_interpolate: interpolate the pose between the poses around the set's stamp.
         pose_max_gap_s: interpolate only between poses at most this far apart (s).
         pose_slop_s: otherwise use the nearest pose if it is at most this far (s); else the
@@ -79,7 +84,7 @@ class SyncConfig:
 
     slop_s: float = 0.005
     queue_size: int = 8
-    deadline_s: float = 0.05
+    deadline_s: float = 0.1
     stamp_horizon_s: float = 0.1
     pose_interpolate: bool = True
     pose_max_gap_s: float = 0.1
@@ -296,30 +301,29 @@ class Synchronizer:
 
     def _cameras_done(self, s: _Set) -> bool:
         end = s.stamp + self._slop
-        return all(i in s.frames or (latest is not None and latest > end)
-                   for i, latest in enumerate(self._cam_latest))
+        if all(i in s.frames or (latest is not None and latest > end)
+               for i, latest in enumerate(self._cam_latest)):
+            return True
+        present = [self._cam_latest[i] for i in s.frames]
+        return min(present) - s.stamp >= self._horizon
 
     def _overdue(self, s: _Set, now: float) -> bool:
         cfg = self.config
         if len(self._sets) > cfg.queue_size:
             return True
-        if cfg.deadline_s > 0.0 and now - s.opened >= cfg.deadline_s:
-            return True
-        newest = max((t for t in self._cam_latest if t is not None), default=None)
-        return newest is not None and newest - s.stamp >= self._horizon
+        return cfg.deadline_s > 0.0 and now - s.opened >= cfg.deadline_s
 
     def _process(self, now: float) -> list[Output]:
         out: list[Output] = []
         while self._sets:
             s = self._sets[0]
             pose_known = bool(self._pose_stamps) and self._pose_stamps[-1] >= s.stamp
-            overdue = self._overdue(s, now)
-            if not (overdue or (self._cameras_done(s) and pose_known)):
+            ready = pose_known and self._cameras_done(s)
+            if not (ready or self._overdue(s, now)):
                 break
             self._sets.pop(0)
             self._emitted = s.last_stamp
-            out.append(self._finalize(s, overdue and not (self._cameras_done(s)
-                                                          and pose_known)))
+            out.append(self._finalize(s, not ready))
         return out
 
     def _finalize(self, s: _Set, overdue: bool) -> Output:

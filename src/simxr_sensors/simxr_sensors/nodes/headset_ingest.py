@@ -30,6 +30,7 @@ from collections import Counter, deque
 from dataclasses import dataclass, field
 import math
 import sys
+import threading
 import time
 from typing import Any, Callable, Optional
 
@@ -170,6 +171,14 @@ class HeadsetIngestNode(Node):
         self._prev: Optional[tuple[int, np.ndarray, np.ndarray]] = None
         self._last_jump: Optional[tuple[int, float]] = None
         self._last_diag = (time.monotonic(), 0, Counter())
+        # Every callback takes this lock and has a mutually exclusive group of its own: a
+        # multi-threaded executor then dispatches every ready topic each cycle (fair, each
+        # topic in order) instead of skipping those whose shared group is busy, which
+        # starves the topics created last.
+        self._lock = threading.Lock()
+
+        def group() -> MutuallyExclusiveCallbackGroup:
+            return MutuallyExclusiveCallbackGroup()
         self._zero_views = [self._image_msg(np.zeros(p.size[::-1], np.uint8), p.output_model
                                             .frame_id, 0) for p in self.preprocessors]
         qos = QoSProfile(depth=cfg.queue_depth, reliability=ReliabilityPolicy.RELIABLE
@@ -181,21 +190,26 @@ class HeadsetIngestNode(Node):
             self.image_topics.append(image_topic)
             self.info_topics.append(info_topic)
             self.create_subscription(Image, image_topic, self._guard(
-                lambda msg, i=i: self.on_image(i, msg)), qos)
+                lambda msg, i=i: self.on_image(i, msg)), qos, callback_group=group())
             self.create_subscription(CameraInfo, info_topic, self._guard(
-                lambda msg, i=i: self.on_camera_info(i, msg)), qos)
-        self.create_subscription(PoseStamped, cfg.pose_topic, self._guard(self.on_pose), qos)
+                lambda msg, i=i: self.on_camera_info(i, msg)), qos, callback_group=group())
+        self.create_subscription(PoseStamped, cfg.pose_topic, self._guard(self.on_pose), qos,
+                                 callback_group=group())
         if cfg.reset_topic:
-            self.create_subscription(Header, cfg.reset_topic, self._guard(self.on_time_jump), 10)
+            self.create_subscription(Header, cfg.reset_topic, self._guard(self.on_time_jump), 10,
+                                     callback_group=group())
         self.pub = self.create_publisher(HeadsetObservation, cfg.output_topic, 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_timer(cfg.poll_period_s, self._guard(self._poll))
-        self.create_timer(cfg.diagnostics_period_s, self._guard(self.publish_diagnostics))
+        self.create_timer(cfg.poll_period_s, self._guard(self._poll), callback_group=group())
+        self.create_timer(cfg.diagnostics_period_s, self._guard(self.publish_diagnostics),
+                          callback_group=group())
         services = MutuallyExclusiveCallbackGroup()
         self.create_service(Calibrate, '~/calibrate', self.handle_calibrate,
                             callback_group=services)
-        self.create_service(Trigger, '~/clear_calibration', self.handle_clear_calibration)
-        self.create_service(Trigger, '~/reset', self.handle_reset)
+        self.create_service(Trigger, '~/clear_calibration', self._locked(
+            self.handle_clear_calibration), callback_group=group())
+        self.create_service(Trigger, '~/reset', self._locked(self.handle_reset),
+                            callback_group=group())
         if cfg.calibration.load_on_start and cfg.calibration.directory:
             try:
                 self.apply_calibration(load_calibration(cfg.calibration.directory,
@@ -212,12 +226,19 @@ class HeadsetIngestNode(Node):
     # ---- helpers -----------------------------------------------------------------------
     def _guard(self, fn: Callable[..., None]) -> Callable[..., None]:
         def wrapped(*args: Any) -> None:
-            try:
-                fn(*args)
-            except Exception as exc:  # noqa: BLE001 - a bad message must not kill the node
-                self.stats.errors += 1
-                self.get_logger().error(f'{type(exc).__name__}: {exc}',
-                                        throttle_duration_sec=1.0)
+            with self._lock:
+                try:
+                    fn(*args)
+                except Exception as exc:  # noqa: BLE001 - a bad message must not kill the node
+                    self.stats.errors += 1
+                    self.get_logger().error(f'{type(exc).__name__}: {exc}',
+                                            throttle_duration_sec=1.0)
+        return wrapped
+
+    def _locked(self, fn: Callable[..., Any]) -> Callable[..., Any]:
+        def wrapped(*args: Any) -> Any:
+            with self._lock:
+                return fn(*args)
         return wrapped
 
     def _image_msg(self, view: np.ndarray, frame_id: str, stamp_ns: int) -> Image:
@@ -501,8 +522,10 @@ class HeadsetIngestNode(Node):
     def _end_calibration(self, ok: bool, message: str,
                          result: Optional[CalibrationResult] = None, path: str = '') -> None:
         run, self._calib_run = self._calib_run, None
-        log = self.get_logger().info if ok else self.get_logger().warning
-        log(message)
+        if ok:
+            self.get_logger().info(message)
+        else:
+            self.get_logger().warning(message)
         if run is not None and run.future is not None and not run.future.done():
             run.future.set_result((ok, message, result, path))
 
@@ -517,8 +540,9 @@ class HeadsetIngestNode(Node):
         """Wait for a still period, apply and save the calibration (simxr_msgs/Calibrate)."""
         future = Future()
         try:
-            self.start_calibration(request.timeout, request.user, request.session,
-                                   request.save, future)
+            with self._lock:
+                self.start_calibration(request.timeout, request.user, request.session,
+                                       request.save, future)
         except SensorsError as exc:
             response.success, response.message = False, str(exc)
             return response

@@ -18,14 +18,12 @@ import xml.etree.ElementTree as ET
 
 import mujoco
 import numpy as np
-import yaml
-
 from simxr_teleop.errors import RobotDescriptionError
-
+import yaml
 
 
 def _robots_dir() -> Path:
-    """The shipped descriptions: the source tree (develop install) or the package share."""
+    """Return the folder of the shipped descriptions (source tree or package share)."""
     source = Path(__file__).resolve().parents[2] / 'robots'
     if source.is_dir():
         return source
@@ -57,7 +55,7 @@ class JointSpec:
 class GeomSpec:
     """A simplified collision-free geometry: capsule (fromto), box or sphere."""
 
-    type: str
+    type: str  # noqa: A003 - the MJCF attribute name
     size: tuple[float, ...]
     pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
     fromto: Optional[tuple[float, ...]] = None
@@ -134,16 +132,16 @@ class RobotDescription:
 
     @property
     def joints(self) -> tuple[JointSpec, ...]:
-        """Every hinge, in body order."""
+        """Return every hinge, in body order."""
         return tuple(b.joint for b in self.bodies if b.joint is not None)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        """Names of every hinge, in body order."""
+        """Return the names of every hinge, in body order."""
         return tuple(j.name for j in self.joints)
 
     def driven(self) -> tuple[JointSpec, ...]:
-        """The joints the bridge commands, in description order."""
+        """Return the joints the bridge commands, in description order."""
         if not self.driven_joints:
             return self.joints
         by_name = {j.name: j for j in self.joints}

@@ -217,7 +217,7 @@ class SafetyLayer:
 
     @property
     def avatar_down(self) -> bool:
-        """True while the avatar counts as fallen (until it has stood for fall_recovery)."""
+        """Return True while the avatar counts as fallen (until it has stood for fall_recovery)."""
         return self._fall_since is not None
 
     def take_events(self) -> list:
@@ -227,7 +227,7 @@ class SafetyLayer:
 
     @property
     def estopped(self) -> bool:
-        """True while the e-stop is latched."""
+        """Return True while the e-stop is latched."""
         return self._estopped
 
     # --- activation -----------------------------------------------------------------------

@@ -86,7 +86,7 @@ class SimRobot:
         self.trajectories += 1
 
     def setpoint(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Interpolated (linear) setpoint position and velocity at time ``t``."""
+        """Return the interpolated (linear) setpoint position and velocity at time ``t``."""
         times = self._times
         if t <= times[0]:
             return self._pos[0].copy(), np.zeros(len(self.names))
@@ -120,15 +120,15 @@ class SimRobot:
 
     @property
     def positions(self) -> np.ndarray:
-        """Measured joint angles (rad), description order."""
+        """Return the measured joint angles (rad), description order."""
         return self.data.qpos[self.joints.qpos].copy()
 
     @property
     def velocities(self) -> np.ndarray:
-        """Measured joint velocities (rad/s)."""
+        """Return the measured joint speeds (rad/s)."""
         return self.data.qvel[self.joints.dof].copy()
 
     @property
     def efforts(self) -> np.ndarray:
-        """Applied joint torques (N m)."""
+        """Return the applied joint torques (N m)."""
         return self.data.ctrl.copy()

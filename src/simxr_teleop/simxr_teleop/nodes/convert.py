@@ -25,7 +25,7 @@ def avatar_arrays(msg: HumanoidState) -> tuple[np.ndarray, np.ndarray]:
 
 def trajectory_msg(names: Sequence[str], positions: np.ndarray, velocities: np.ndarray,
                    time_from_start: float, frame_id: str = '') -> JointTrajectory:
-    """One-point trajectory for a joint_trajectory_controller (stamp 0: start on receipt)."""
+    """Return a one-point trajectory for a joint_trajectory_controller (stamp 0: now)."""
     msg = JointTrajectory(joint_names=list(names))
     msg.header.frame_id = frame_id
     msg.points = [JointTrajectoryPoint(positions=positions.astype(float).tolist(),
@@ -36,7 +36,7 @@ def trajectory_msg(names: Sequence[str], positions: np.ndarray, velocities: np.n
 
 def joint_command_msg(names: Sequence[str], positions: np.ndarray, velocities: np.ndarray,
                       stamp: Time) -> JointState:
-    """The same command as a sensor_msgs/JointState stream (rad, rad/s)."""
+    """Return the command as a sensor_msgs/JointState (rad, rad/s)."""
     msg = JointState(name=list(names), position=positions.astype(float).tolist(),
                      velocity=velocities.astype(float).tolist())
     msg.header.stamp = stamp
@@ -45,7 +45,7 @@ def joint_command_msg(names: Sequence[str], positions: np.ndarray, velocities: n
 
 def joint_state_msg(names: Sequence[str], positions: np.ndarray, velocities: np.ndarray,
                     efforts: np.ndarray, stamp: Time) -> JointState:
-    """Measured joint state (rad, rad/s, N m)."""
+    """Return a measured joint state (rad, rad/s, N m)."""
     msg = JointState(name=list(names), position=positions.astype(float).tolist(),
                      velocity=velocities.astype(float).tolist(),
                      effort=efforts.astype(float).tolist())

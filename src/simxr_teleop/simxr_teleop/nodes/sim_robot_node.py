@@ -21,13 +21,12 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from simxr_sim.nodes.params import declare_config
-from trajectory_msgs.msg import JointTrajectory
-
 from simxr_teleop.core.robot import load_description
 from simxr_teleop.core.sim_robot import SimRobot, SimRobotConfig
 from simxr_teleop.errors import TeleopError
 from simxr_teleop.nodes import convert
 from simxr_teleop.nodes.teleop_bridge import COMMAND_QOS
+from trajectory_msgs.msg import JointTrajectory
 
 
 @dataclass(frozen=True)

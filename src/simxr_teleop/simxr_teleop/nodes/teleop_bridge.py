@@ -28,14 +28,13 @@ from sensor_msgs.msg import JointState
 from simxr_msgs.msg import HeadsetObservation, HumanoidState
 from simxr_sim.nodes.params import declare_config
 from simxr_sim.nodes.sim_node import STATE_QOS
-from std_msgs.msg import Bool
-from std_srvs.srv import Trigger
-from trajectory_msgs.msg import JointTrajectory
-
 from simxr_teleop.core.bridge import BridgeConfig, TeleopCore
 from simxr_teleop.core.safety import CONTINUOUS, Mode, Reason
 from simxr_teleop.errors import TeleopError
 from simxr_teleop.nodes import convert
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 _ERROR_REASONS = (Reason.ESTOP, Reason.AVATAR_FALL)

@@ -103,6 +103,10 @@ class RetargetConfig:
             consistent with the feet); 'height' by leg plus pelvis-to-head chain lengths.
         ground: put the lowest foot point of the clip on z = 0.
         foot_skate: run :func:`cleanup.reduce_foot_skate` after ground alignment.
+        trunk_rest: the rest directions the trunk bones are aimed with: 'smpl' (SMPL's
+            leaning offsets: trunk bone directions match the source exactly), 'source' (the
+            source's zero pose), 'upright' (a vertical T-pose trunk), or 'auto' ('source'
+            when the zero pose stands upright, else 'upright'; see _trunk_rest_directions).
 
     """
 
@@ -113,6 +117,7 @@ class RetargetConfig:
     scale_by: str = 'legs'
     ground: bool = True
     foot_skate: bool = False
+    trunk_rest: str = 'auto'
 
 
 @dataclasses.dataclass(frozen=True)
@@ -242,6 +247,9 @@ def retarget_bvh_detailed(bvh: Bvh, config: RetargetConfig = RetargetConfig(),
     """Retarget and return the motion with the aimed-at source points (for metrics)."""
     jmap = resolve_joint_map(bvh, joint_map if joint_map is not None else config.joint_map)
     _check_map(jmap, bvh)
+    if config.trunk_rest not in ('auto', 'smpl', 'source', 'upright'):
+        raise RetargetError(f'trunk_rest must be auto, smpl, source or upright, got '
+                            f'{config.trunk_rest!r}')
     if config.scale_by not in ('legs', 'height'):
         raise RetargetError(f'scale_by must be "legs" or "height", got {config.scale_by!r}')
     if not config.height_scale > 0:
@@ -275,7 +283,8 @@ def retarget_bvh_detailed(bvh: Bvh, config: RetargetConfig = RetargetConfig(),
         mapped[B(b)] = True
     _interpolate_chains(aim, mapped, rest)
 
-    world = _solve_world_rotations(aim, mapped, rot, src_idx, rest)
+    trunk_rest = _trunk_rest_directions(bvh, c, src_idx, rest, config.trunk_rest)
+    world = _solve_world_rotations(aim, mapped, rot, src_idx, rest, trunk_rest)
     local = world.copy()
     for i in range(1, smpl.NUM_BODIES):
         local[:, i] = np.swapaxes(world[:, PARENTS[i]], -1, -2) @ world[:, i]
@@ -335,8 +344,61 @@ def _mean_rotation(m: np.ndarray) -> np.ndarray:
     return project_to_so3(np.sum(m, axis=0))
 
 
+# Bones of the trunk, pelvis to head. SMPL's rest offsets lean (the neck 38 deg forward,
+# the chest 11 deg back); a source rig's trunk bones in *its* rest pose do not. Aiming
+# SMPL's rest bones along the source bones would carry that difference into the pelvis,
+# chest and head (the headset would look up), so the trunk is aimed with the source's own
+# rest directions instead (see _trunk_rest_directions).
+TRUNK_BONES = (('Pelvis', 'Torso'), ('Torso', 'Spine'), ('Spine', 'Chest'), ('Chest', 'Neck'),
+               ('Neck', 'Head'))
+_UPRIGHT_REST_DEG = 30.0
+
+
+def _zero_pose_positions(bvh: Bvh) -> np.ndarray:
+    """Return joint positions (J, 3) of the all-zero-rotation pose, source units and axes."""
+    frame = np.zeros((1, bvh.frames.shape[1]))
+    for joint, columns in zip(bvh.joints, bvh.channel_slices()):
+        for c, channel in zip(range(columns.start, columns.stop), joint.channels):
+            if channel.endswith('position'):
+                frame[0, c] = joint.offset['XYZ'.index(channel[0])]
+    pos, _ = dataclasses.replace(bvh, frames=frame).fk()
+    return pos[0]
+
+
+def _trunk_rest_directions(bvh: Bvh, up: np.ndarray, src_idx: Mapping[str, int],
+                           rest: np.ndarray, mode: str) -> dict[tuple[str, str], np.ndarray]:
+    """
+    Return the rest vector to aim each trunk bone with, in SMPL's frame (m).
+
+    If the source's zero-rotation pose stands upright (its trunk within 30 deg of up, as in
+    T-pose rigs such as CMU or an SMPL export), a trunk bone whose ends are both mapped uses
+    the source's own zero-pose direction. Rigs whose zero pose is not a posture (Bandai's
+    bones all lie along local x) get an upright trunk, the posture a T-pose has.
+    """
+    if mode == 'smpl':
+        return {}
+    zero = np.einsum('ij,kj->ki', up, _zero_pose_positions(bvh))
+    top = next(b for b in ('Head', 'Neck', 'Chest') if b in src_idx)
+    trunk = zero[src_idx[top]] - zero[src_idx['Pelvis']]
+    cos_up = trunk[2] / max(np.linalg.norm(trunk), 1e-12)
+    upright = cos_up > np.cos(np.radians(_UPRIGHT_REST_DEG))
+    use_source = mode == 'source' or (mode == 'auto' and upright)
+    out = {}
+    for a, b in TRUNK_BONES:
+        length = np.linalg.norm(rest[B(b)] - rest[B(a)])
+        if use_source and a in src_idx and b in src_idx:
+            d = zero[src_idx[b]] - zero[src_idx[a]]
+            out[(a, b)] = length * d / max(np.linalg.norm(d), 1e-12)
+        elif use_source:
+            continue  # an interpolated body: SMPL's own rest offset
+        else:
+            out[(a, b)] = np.array([0.0, 0.0, length])
+    return out
+
+
 def _solve_world_rotations(aim: np.ndarray, mapped: np.ndarray, src_rot: np.ndarray,
-                           src_idx: Mapping[str, int], rest: np.ndarray) -> np.ndarray:
+                           src_idx: Mapping[str, int], rest: np.ndarray,
+                           trunk_rest: Mapping[tuple[str, str], np.ndarray]) -> np.ndarray:
     t = aim.shape[0]
     names = smpl.BODY_NAMES
     world = np.broadcast_to(np.eye(3), (t, smpl.NUM_BODIES, 3, 3)).copy()
@@ -349,7 +411,8 @@ def _solve_world_rotations(aim: np.ndarray, mapped: np.ndarray, src_rot: np.ndar
         v = aim[:, ib] - aim[:, ia]
         if np.any(np.isnan(v)):
             return None
-        return v, np.broadcast_to(rest[ib] - rest[ia], v.shape)
+        rest_v = trunk_rest.get((a, b), rest[ib] - rest[ia])
+        return v, np.broadcast_to(rest_v, v.shape)
 
     def shoulder_line() -> tuple[np.ndarray, np.ndarray] | None:
         return vec('R_Shoulder', 'L_Shoulder')
