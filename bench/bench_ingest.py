@@ -185,8 +185,8 @@ def main():
     problems = {k: v for k, v in values.items() if v not in ('0', '0.0') and (
         k.startswith(('dropped.', 'rejected.')) or k.endswith(('missing_views', 'late_frames'))
         or k in ('overdue_sets', 'complete_sets'))}
-    print('  counters: ' + (', '.join(f'{k} {v}' for k, v in sorted(problems.items()))
-                           or 'no drops or rejections'))
+    listed = ', '.join(f'{k} {v}' for k, v in sorted(problems.items()))
+    print('  counters: ' + (listed or 'no drops or rejections'))
 
 
 if __name__ == '__main__':

@@ -4,11 +4,11 @@ import signal
 import subprocess
 import sys
 
+import pytest
+from rclpy.node import Node
 from simxr_bringup.cli import build_parser
 from simxr_bringup.core.graph import load_graph
 from simxr_bringup.errors import GraphFileError
-import pytest
-from rclpy.node import Node
 from simxr_msgs.msg import HumanoidState
 from simxr_sim.nodes.sim_node import STATE_QOS
 

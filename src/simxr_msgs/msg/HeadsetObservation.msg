@@ -17,7 +17,7 @@ geometry_msgs/Pose headset_pose
 # successive poses; zero on the first observation after a reset.
 geometry_msgs/Twist headset_twist
 
-# Camera names, in rig order; views, camera_info and view_valid are parallel to it.
+# Camera names, in rig order; views and view_valid are parallel to it.
 string[] camera_names
 
 # Preprocessed views: mono8, resized/cropped to the policy's input and rotated upright.

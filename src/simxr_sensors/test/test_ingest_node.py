@@ -29,7 +29,7 @@ from simxr_sensors.core.preprocess import rig_preprocessors
 from simxr_sensors.core.rig import find_rig, load_rig
 from simxr_sensors.nodes.bag_player import BagPlayerNode
 from simxr_sensors.nodes.headset_ingest import HeadsetIngestNode
-from std_msgs.msg import Empty
+from std_msgs.msg import Empty, Header
 import yaml
 
 pytestmark = pytest.mark.graph
@@ -306,3 +306,38 @@ def test_calibrate_service_applies_and_saves(headset_bag, tmp_path, ros_context,
     late = client.call_async(Calibrate.Request(timeout=0.2))
     wait_for(late.done, message='timed-out calibration')
     assert not late.result().success and 'no still period' in late.result().message
+
+
+def test_time_jumps_reset_once(headset_bag, ros_context):
+    rig_path, rig, _, _ = headset_bag
+    node = HeadsetIngestNode(context=ros_context, parameter_overrides=[
+        Parameter('rig', value=str(rig_path)), Parameter('sync.deadline_s', value=0.0)])
+    published = []
+    node._publish = lambda obs: published.append(obs.stamp_ns)  # no graph needed
+
+    def frame(ns):
+        pose = PoseStamped()
+        pose.header.stamp.sec, pose.header.stamp.nanosec = ns // 10 ** 9, ns % 10 ** 9
+        pose.pose.orientation.w = 1.0
+        node.on_pose(pose)
+        for c, cam in enumerate(rig.cameras):
+            img = Image(height=cam.height, width=cam.width, encoding='mono8', step=cam.width,
+                        data=bytes(cam.height * cam.width))
+            img.header.stamp = pose.header.stamp
+            node.on_image(c, img)
+
+    try:
+        for k in range(3):
+            frame(stamp(60 + k))  # 2 s into the bag
+        frame(stamp(0))  # the bag looped: stamps 2 s back
+        assert node.stats.resets == 1
+        assert published == [stamp(60), stamp(61), stamp(62), stamp(0)]
+        loop = Header(frame_id='loop')
+        loop.stamp.sec, loop.stamp.nanosec = stamp(0) // 10 ** 9, stamp(0) % 10 ** 9
+        node.on_time_jump(loop)  # the player's ~/loop, after the streams' own jump
+        assert node.stats.resets == 1
+        frame(stamp(1))
+        node.on_time_jump(loop)  # a later loop with no stream jump yet: reset
+        assert node.stats.resets == 2 and sum(node.stats.rejected.values()) == 0
+    finally:
+        node.destroy_node()
