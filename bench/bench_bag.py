@@ -4,13 +4,19 @@ Bag playback and recording throughput on a 4 x 160x120 mono8 + PoseStamped bag (
 Prints medians of 3 runs:
 - rosbags raw read (baseline) vs the playback engine at an unlimited rate (no ROS);
 - the bag_player node in lockstep-free max-rate mode into an in-process subscriber (ROS);
-- BagWriter (MCAP) write throughput.
-Run: python bench/bench_bag.py [frames]   (needs simxr_sensors importable)
+- BagWriter (MCAP) write throughput;
+and replay timing accuracy at rate 1.0 (one run of --timing-seconds each): the absolute
+error of every inter-message interval against the recorded one (median and p99, ms), for
+all messages in recorded order and for the 30 Hz /pose topic alone, measured where the
+engine publishes (no ROS) and where a subscriber of the bag_player node receives (ROS,
+same process, MultiThreadedExecutor), beside the maximum replay throughput.
+Run: python bench/bench_bag.py [frames] [--timing-seconds 10]   (workspace sourced)
 """
 
+import argparse
+from functools import partial
 from pathlib import Path
 import statistics
-import sys
 import tempfile
 import threading
 import time
@@ -82,8 +88,13 @@ def engine_read(path):
     return elapsed, count[0]
 
 
-def ros_play(path, frames):
-    """Play through rclpy into a subscriber of /pose and the images; frames/s received."""
+def ros_play(path, frames, rate=1000.0, arrivals=None, sent=None):
+    """
+    Play through rclpy into a subscriber of /pose and the images; frames/s received.
+
+    ``arrivals`` (a list) receives (topic, perf_counter_ns) of every message received,
+    ``sent`` the same just before the node's publish call.
+    """
     import rclpy
     from rclpy.executors import MultiThreadedExecutor
     from rclpy.node import Node
@@ -96,17 +107,27 @@ def ros_play(path, frames):
     done = threading.Event()
     sink = Node('sink', context=context)
 
-    def on_msg(_):
+    def on_msg(topic, _):
+        if arrivals is not None:
+            arrivals.append((topic, time.perf_counter_ns()))
         got[0] += 1
         if got[0] == frames * (CAMERAS + 1):
             done.set()
     for cam in range(CAMERAS):
-        sink.create_subscription(Image, f'/cam{cam}/image', on_msg, 1000, raw=True)
+        sink.create_subscription(Image, f'/cam{cam}/image', partial(on_msg, f'/cam{cam}/image'),
+                                 1000, raw=True)
     from geometry_msgs.msg import PoseStamped
-    sink.create_subscription(PoseStamped, '/pose', on_msg, 1000, raw=True)
+    sink.create_subscription(PoseStamped, '/pose', partial(on_msg, '/pose'), 1000, raw=True)
     player = BagPlayerNode(context=context, parameter_overrides=[
-        Parameter('uri', value=str(path)), Parameter('rate', value=1000.0),
+        Parameter('uri', value=str(path)), Parameter('rate', value=float(rate)),
         Parameter('start_paused', value=True)])
+    if sent is not None:  # time the node's publish calls (the engine holds the callback)
+        node_publish = player.engine._publish
+
+        def timed_publish(topic, data, stamp):
+            sent.append((topic, time.perf_counter_ns()))
+            node_publish(topic, data, stamp)
+        player.engine._publish = timed_publish
     executor = MultiThreadedExecutor(context=context)
     executor.add_node(sink)
     executor.add_node(player)
@@ -117,7 +138,7 @@ def ros_play(path, frames):
         done.wait(0.01)
     start = time.perf_counter()
     player.engine.resume()
-    done.wait(60)
+    done.wait(60 + frames / 30.0 / rate)
     elapsed = time.perf_counter() - start
     received = got[0]
     executor.shutdown()
@@ -127,17 +148,79 @@ def ros_play(path, frames):
     return elapsed, received
 
 
+def engine_timing(path):
+    """Play at rate 1.0 through the engine; return [(topic, perf_counter_ns)] published."""
+    source = BagSource(str(path))
+    published = []
+
+    def publish(topic, data, stamp):
+        published.append((topic, time.perf_counter_ns()))
+    engine = PlaybackEngine(source, list(source.topics), PlayerConfig(uri=str(path)), publish)
+    engine.run()
+    source.close()
+    return published
+
+
+def interval_errors_ms(messages, times, topics=None):
+    """
+    Return |replayed interval - recorded interval| (ms) of consecutive messages.
+
+    ``messages`` are the bag's (topic, msgtype, stamp, data) in recorded order, ``times`` the
+    (topic, ns) of their replay in any order; the k-th replay of a topic is its k-th message.
+    """
+    per_topic = {}
+    for topic, ns in times:
+        per_topic.setdefault(topic, []).append(ns)
+    seen = {}
+    pairs = []
+    for topic, _, stamp, _ in messages:
+        k = seen.get(topic, 0)
+        seen[topic] = k + 1
+        if (topics is None or topic in topics) and k < len(per_topic.get(topic, ())):
+            pairs.append((stamp, per_topic[topic][k]))
+    pairs.sort()
+    stamps = np.array([p[0] for p in pairs], dtype=np.int64)
+    wall = np.array([p[1] for p in pairs], dtype=np.int64)
+    return np.abs(np.diff(wall) - np.diff(stamps)) / 1e6
+
+
+def _timing_line(label, messages, times):
+    every = interval_errors_ms(messages, times)
+    pose = interval_errors_ms(messages, times, {'/pose'})
+    return (f'{label:26s} all msgs median {np.median(every):6.3f} p99 '
+            f'{np.percentile(every, 99):6.3f} ms | /pose median {np.median(pose):6.3f} p99 '
+            f'{np.percentile(pose, 99):6.3f} max {pose.max():6.3f} ms  '
+            f'({len(times)} messages)')
+
+
 def main():
-    frames = int(sys.argv[1]) if len(sys.argv) > 1 else 600
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('frames', nargs='?', type=int, default=600)
+    parser.add_argument('--timing-seconds', type=float, default=10.0,
+                        help='bag length of the rate 1.0 timing runs (0: skip them)')
+    args = parser.parse_args()
+    frames = args.frames
     store = get_typestore(Stores.ROS2_JAZZY)
     messages = list(frame_messages(store, frames))
     mbytes = sum(len(m[3]) for m in messages) / 1e6
+    timing_frames = int(round(args.timing_seconds * 30))
+    timing = []
     with tempfile.TemporaryDirectory() as tmp:
         writes = [write_bag(Path(tmp) / f'w{i}', messages) for i in range(3)]
         path = Path(tmp) / 'w0'
         raw = [raw_read(path)[0] for _ in range(3)]
         eng = [engine_read(path)[0] for _ in range(3)]
         ros = [ros_play(path, frames) for _ in range(3)]
+        if timing_frames > 1:
+            timed = list(frame_messages(store, timing_frames))
+            write_bag(Path(tmp) / 'timing', timed)
+            timing.append(_timing_line('PlaybackEngine (publish)', timed,
+                                       engine_timing(Path(tmp) / 'timing')))
+            arrivals, sent = [], []
+            ros_play(Path(tmp) / 'timing', timing_frames, rate=1.0, arrivals=arrivals,
+                     sent=sent)
+            timing.append(_timing_line('bag_player publish calls', timed, sent))
+            timing.append(_timing_line('bag_player -> subscriber', timed, arrivals))
     n = len(messages)
     print(f'bag: {frames} frames, {n} messages, {mbytes:.1f} MB')
     w = statistics.median(writes)
@@ -150,6 +233,14 @@ def main():
     lost = n - min(x[1] for x in ros)
     print(f'bag_player -> subscriber: {n / t:9.0f} msg/s  {frames / t:7.0f} frames/s  '
           f'(rate 1000, lost at worst {lost})')
+    if timing:
+        print(f'\nreplay timing at rate 1.0 ({timing_frames} frames = {args.timing_seconds:g} '
+              f's, {CAMERAS + 1} messages per frame): |replayed - recorded interval|')
+        for line in timing:
+            print(line)
+        print(f'max replay throughput (above): engine {n / e:.0f} msg/s = {frames / e:.0f} '
+              f'frames/s ({frames / e / 30:.0f}x real time); node -> subscriber {n / t:.0f} '
+              f'msg/s = {frames / t:.0f} frames/s ({frames / t / 30:.0f}x real time)')
 
 
 if __name__ == '__main__':

@@ -72,6 +72,8 @@ def bench_retarget(seconds: float) -> None:
 
 
 class _Replay(Node):
+    """Publishes the reference track as humanoid states at 30 Hz."""
+
     def __init__(self, track) -> None:
         super().__init__('bench_replay')
         self.track, self.frame = track, 0
@@ -90,6 +92,8 @@ class _Replay(Node):
 
 
 class _Recorder(Node):
+    """Keeps what the teleoperation bridge sends."""
+
     def __init__(self) -> None:
         super().__init__('bench_recorder')
         self.commands: list = []

@@ -20,7 +20,7 @@ def _simxr(*args: str, **kwargs) -> subprocess.CompletedProcess:
 
 def test_every_package_subcommand_is_registered():
     subcommands = build_parser()._subparsers._group_actions[0].choices
-    assert {'launch', 'demo', 'motion', 'bag'} <= set(subcommands)
+    assert {'launch', 'demo', 'motion', 'bag', 'dataset', 'data'} <= set(subcommands)
 
 
 def test_help_lists_subcommands():

@@ -22,7 +22,7 @@ setup(
     entry_points={
         'console_scripts': [],
         'simxr.commands': [
-            'data = simxr_data.cli_data:register',
+            'dataset = simxr_data.cli_data:register',
         ],
     },
 )

@@ -1,11 +1,13 @@
 """
-``simxr data``: generate synthetic egocentric datasets, preview renders, inspect and verify.
+``simxr dataset``: generate synthetic egocentric datasets, preview renders, inspect, verify.
 
-    simxr data generate -o DIR --rig quest2 MOTION... [--seed N] [--resolution training]
-    simxr data preview -o sheet.png --rig quest2 MOTION... [--video out.mp4]
-    simxr data inspect DIR [--sheet sheet.png]
-    simxr data verify DIR
-    simxr data rigs
+    simxr dataset generate -o DIR --rig quest2 MOTION... [--seed N] [--resolution training]
+    simxr dataset preview -o sheet.png --rig quest2 MOTION... [--video out.mp4]
+    simxr dataset inspect DIR [--sheet sheet.png]
+    simxr dataset verify DIR
+    simxr dataset rigs
+
+``simxr data`` is an alias of ``simxr dataset``.
 
 MOTION is a project .npz, a .bvh file (retargeted on the fly) or ``procedural:<kind>[:<s>
 [:<seed>]]``. ``register(subparsers)`` adds the command to the ``simxr`` parser.
@@ -40,8 +42,9 @@ def _factor_names() -> tuple[str, ...]:
 
 
 def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Add the ``data`` command (generate / preview / inspect / verify / rigs)."""
-    p = subparsers.add_parser('data', help='synthetic egocentric datasets (MCAP bags)')
+    """Add the ``dataset`` command, alias ``data`` (generate / preview / inspect / verify)."""
+    p = subparsers.add_parser('dataset', aliases=['data'],
+                              help='synthetic egocentric datasets (MCAP bags)')
     sub = p.add_subparsers(dest='data_command', required=True)
 
     gen = sub.add_parser('generate', help='render motions into one MCAP bag per sequence')
@@ -53,6 +56,8 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     gen.add_argument('--splits', default='0.8,0.1,0.1', help='train,val,test fractions')
     gen.add_argument('--license', default='', help='license of the source motions')
     gen.add_argument('--jobs', type=int, default=1, help='worker processes')
+    gen.add_argument('--compression', default='none', choices=['none', 'zstd', 'lz4'],
+                     help='MCAP chunk compression of the bags')
     gen.set_defaults(run=_cmd_generate)
 
     pre = sub.add_parser('preview', help='contact sheet (PNG) and preview video of renders')
@@ -124,11 +129,12 @@ def _cmd_generate(args: argparse.Namespace) -> int:
         config = DatasetConfig(rig=args.rig, resolution=args.resolution, seed=args.seed,
                                splits=splits, randomization=_randomization(args),
                                supersample=args.supersample, fps=args.fps,
-                               max_frames=args.max_frames, license=args.license)
+                               max_frames=args.max_frames, license=args.license,
+                               compression=args.compression)
         manifest = generate(args.motions, Path(args.output), config, progress=_Bar(),
                             jobs=args.jobs)
     except (DataError, SensorsError, ValueError) as exc:
-        print(f'\nsimxr data generate: {exc}', file=sys.stderr)
+        print(f'\nsimxr dataset generate: {exc}', file=sys.stderr)
         return 2
     print(f'\n{len(manifest["sequences"])} sequences, {manifest["frames"]} frames in '
           f'{args.output} (splits: ' + ', '.join(
@@ -160,7 +166,7 @@ def _cmd_preview(args: argparse.Namespace) -> int:
             preview.write_video(frames, Path(args.video), rig.cameras[0].fps)
             print(f'wrote {args.video}')
     except (DataError, SensorsError, OSError, ValueError) as exc:
-        print(f'simxr data preview: {exc}', file=sys.stderr)
+        print(f'simxr dataset preview: {exc}', file=sys.stderr)
         return 2
     return 0
 
@@ -169,7 +175,8 @@ def _bags(dataset: Path) -> list[Path]:
     from simxr_data.core.dataset import BAGS_DIR
     folder = dataset / BAGS_DIR
     if not folder.is_dir():
-        raise DataError(f'{dataset} has no {BAGS_DIR}/ folder: not a dataset of simxr data')
+        raise DataError(f'{dataset} has no {BAGS_DIR}/ folder: not a dataset written by '
+                        '`simxr dataset generate`')
     return sorted(p for p in folder.iterdir() if (p / 'metadata.yaml').is_file())
 
 
@@ -205,7 +212,7 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
             write_png(sheet, Path(args.sheet))
             print(f'wrote {args.sheet}')
     except (DataError, SensorsError, OSError, ValueError) as exc:
-        print(f'simxr data inspect: {exc}', file=sys.stderr)
+        print(f'simxr dataset inspect: {exc}', file=sys.stderr)
         return 2
     return 0
 
@@ -278,7 +285,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     try:
         problems = verify_dataset(Path(args.dataset))
     except (DataError, SensorsError, OSError, ValueError, KeyError) as exc:
-        print(f'simxr data verify: {exc}', file=sys.stderr)
+        print(f'simxr dataset verify: {exc}', file=sys.stderr)
         return 2
     for p in problems:
         print(p)
@@ -297,7 +304,7 @@ def _cmd_rigs(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``simxr data`` standalone (``python -m simxr_data.cli_data ...``)."""
+    """Run ``simxr dataset`` standalone (``python -m simxr_data.cli_data ...``)."""
     parser = argparse.ArgumentParser(prog='simxr')
     register(parser.add_subparsers(dest='command', required=True))
     args = parser.parse_args(argv)

@@ -76,6 +76,27 @@ def test_bags_read_with_mcap_and_rclpy(written):
             assert msg.transforms[0].child_frame_id == 'headset'
 
 
+@pytest.mark.parametrize('compression', ['zstd', 'lz4'])
+def test_compressed_bags_hold_the_same_messages(written, tmp_path, compression):
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+    out, _ = written
+    generate(MOTIONS[:1], tmp_path, DatasetConfig(rig='aria', max_frames=3, seed=7,
+                                                  compression=compression))
+    assert cli_data.verify_dataset(tmp_path) == []
+    bags = [d / dataset.BAGS_DIR / dataset.sequence_name(MOTIONS[0]) for d in (out, tmp_path)]
+    with open(next(bags[1].glob('*.mcap')), 'rb') as stream:
+        chunks = make_reader(stream).get_summary().chunk_indexes
+    assert chunks and {c.compression for c in chunks} == {compression}
+
+    def messages(bag):
+        with AnyReader([bag]) as reader:
+            return [(c.topic, t, bytes(d)) for c, t, d in reader.messages()]
+    assert messages(bags[0]) == messages(bags[1])
+    with pytest.raises(DatasetError, match='compression'):
+        DatasetConfig(compression='gzip')
+
+
 def test_manifest_lists_splits_seeds_rig_and_licenses(written):
     out, manifest = written
     on_disk = json.loads((out / 'manifest.json').read_text())
@@ -151,13 +172,15 @@ def test_cli_generate_inspect_verify(tmp_path, capsys):
     parser = argparse.ArgumentParser(prog='simxr')
     cli_data.register(parser.add_subparsers(dest='command'))
     out = tmp_path / 'ds'
-    args = parser.parse_args(['data', 'generate', 'procedural:stand:1', '-o', str(out),
+    args = parser.parse_args(['dataset', 'generate', 'procedural:stand:1', '-o', str(out),
                               '--rig', 'aria', '--max-frames', '2', '--dr-off', 'noise,blur'])
     assert args.run(args) == 0
-    args = parser.parse_args(['data', 'inspect', str(out), '--sheet', str(tmp_path / 's.png')])
+    args = parser.parse_args(['dataset', 'inspect', str(out), '--sheet', str(tmp_path / 's.png')])
     assert args.run(args) == 0
     assert (tmp_path / 's.png').is_file()
-    args = parser.parse_args(['data', 'verify', str(out)])
+    args = parser.parse_args(['dataset', 'verify', str(out)])
+    assert args.run(args) == 0
+    args = parser.parse_args(['data', 'verify', str(out)])  # the alias
     assert args.run(args) == 0
     args = parser.parse_args(['data', 'generate', 'procedural:stand:1', '-o', str(out),
                               '--dr-off', 'sparkle'])

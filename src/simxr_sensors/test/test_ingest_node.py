@@ -4,11 +4,15 @@ Headset ingestion node in a real graph: a damaged bag through the bag player, ca
 The bag (written here) holds a 4-camera rig at 30 Hz and the headset pose, with camera 3
 dropping two frames, a NaN pose, a wrong encoding, a duplicated and a reordered stamp. Every
 observation is checked against the bag: pose, pixels after preprocessing, stamps, validity.
+The run at rate 1.0 is also recorded by the bag recorder (a process stopped by SIGINT), and
+the recorded bag must reopen with the played bag's message counts plus every observation.
 """
 
 from collections import defaultdict
 import math
+import os
 from pathlib import Path
+import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
@@ -24,6 +28,7 @@ from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import Image
 from simxr_msgs.msg import HeadsetObservation
 from simxr_msgs.srv import Calibrate
+from simxr_sensors.core.bag import BagSource, count_messages
 from simxr_sensors.core.calibration import avatar_headset_height, load_calibration
 from simxr_sensors.core.preprocess import rig_preprocessors
 from simxr_sensors.core.rig import find_rig, load_rig
@@ -43,6 +48,13 @@ DUPLICATED = (2, 12)                # recorded twice with the same stamp
 REORDERED = (0, 15)                 # recorded with the stamp of frame 13
 NAN_POSE = 8
 RELIABLE = QoSProfile(depth=100)
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
+
+
+def package_env():
+    """Environment that lets a subprocess import simxr_sensors from the source tree."""
+    return {'PYTHONPATH': os.pathsep.join(
+        p for p in (str(PACKAGE_DIR), os.environ.get('PYTHONPATH', '')) if p)}
 
 
 def stamp(k):
@@ -194,22 +206,46 @@ def check_counts(node):
     assert node.stats.stale == 0 and node.stats.errors == 0
 
 
-def test_damaged_bag_at_rate_1(headset_bag, ros_context, spinner, wait_for):
+def test_damaged_bag_at_rate_1(headset_bag, tmp_path, ros_context, spinner, processes,
+                               wait_for):
     rig_path, rig, bag, _ = headset_bag
     collector = spinner.add(Collector(ros_context))
     node = ingest_node(ros_context, spinner, rig_path, **{'sync.deadline_s': 0.3,
                                                           'diagnostics_period_s': 0.2})
     player = spinner.add(BagPlayerNode(context=ros_context, parameter_overrides=[
         Parameter('uri', value=str(bag)), Parameter('start_paused', value=True)]))
-    for topic in node.image_topics + ['/headset/pose']:
-        wait_for(lambda: player.count_subscribers(topic) >= 1, message=f'match on {topic}')
-    wait_for(lambda: collector.count_publishers('headset_observation') >= 1,
-             message='observation publisher')
+    played = node.image_topics + ['/headset/pose']
+    recorded = tmp_path / 'recorded'
+    recorder = processes.start([
+        sys.executable, '-m', 'simxr_sensors.nodes.bag_recorder', '--ros-args',
+        '-p', f'output:={recorded}', '-p', f'topics:=[{", ".join(played)}, '
+        '/headset_observation]', '-p', 'polling_interval:=20', '-p', 'flush_interval:=0.05'],
+        extra_env=package_env())
+    for topic in played:  # the ingestion node and the recorder
+        wait_for(lambda: player.count_subscribers(topic) >= 2, timeout=30,
+                 message=f'match on {topic}')
+    wait_for(lambda: collector.count_publishers('headset_observation') >= 1
+             and collector.count_subscribers('headset_observation') >= 2, timeout=30,
+             message='observation publisher and recorder')
     player.engine.resume()
     wait_for(player.done.is_set, message='end of playback')
     wait_for(lambda: len(collector.obs) == N_FRAMES, message=f'{N_FRAMES} observations')
     check_observations(collector.obs, rig)
     check_counts(node)
+    # The recording holds every played message and every observation once flushed; SIGINT
+    # then closes it into a bag that reopens with the same counts.
+    with BagSource(str(bag)) as source:
+        expected = {t: m.count for t, m in source.topics.items()}
+    expected['/headset_observation'] = N_FRAMES
+    mcap = recorded / 'recorded.mcap'
+    wait_for(lambda: mcap.exists() and count_messages(mcap) == sum(expected.values()),
+             timeout=20, message='every message recorded')
+    output = recorder.stop()
+    assert recorder.process.returncode == 0, output
+    with BagSource(str(recorded)) as source:
+        assert {t: m.count for t, m in source.topics.items()} == expected
+        assert source.topics['/headset_observation'].msgtype == \
+            'simxr_msgs/msg/HeadsetObservation'
     wait_for(lambda: any('rejected.pose.non_finite' in {v.key for v in d.status[0].values}
                          for d in collector.diags), message='diagnostics with the rejections')
     status = node.diagnostics()

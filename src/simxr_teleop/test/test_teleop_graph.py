@@ -10,6 +10,7 @@ and within 10 mm once the avatar holds still; no command leaves a joint range or
 velocity or acceleration limit.
 """
 
+import gc
 import time
 
 import numpy as np
@@ -33,6 +34,13 @@ from trajectory_msgs.msg import JointTrajectory
 pytestmark = pytest.mark.graph
 MOTION = 'procedural:reach:3'
 KEY_SITES = ('left_hand', 'right_hand', 'left_foot', 'right_foot', 'head')
+
+
+@pytest.fixture(autouse=True)
+def collect_ros_garbage():
+    """Collect the test's rclpy objects now, not in a later forked process (flake8's pool)."""
+    yield
+    gc.collect()
 
 
 @pytest.fixture(scope='module')
@@ -60,6 +68,7 @@ class Replay:
         self.frame = 0
         self.tick = 0
         self.running = True
+        self.playing = True      # False: keep publishing the current frame (standing still)
         self.fallen = False
         self.nan_next = False
         self.frame_offset = 0
@@ -77,7 +86,8 @@ class Replay:
         self.pub.publish(msg)
         self.published.append((time.monotonic(), frame))
         self.tick += 1
-        self.frame += 1
+        if self.playing:
+            self.frame += 1
 
 
 class Recorder:
@@ -109,7 +119,7 @@ class Recorder:
         return future.result()
 
 
-def start_graph(spinner, wait_for, track, **bridge_params):
+def start_graph(spinner, wait_for, track, playing=True, **bridge_params):
     """Start the simulated robot, the bridge (autostart) and the replay; wait for tracking."""
     context = spinner.executor.context
     robot = spinner.add(SimRobotNode(context=context, parameter_overrides=[
@@ -120,6 +130,7 @@ def start_graph(spinner, wait_for, track, **bridge_params):
         Parameter(k, value=v) for k, v in params.items()]))
     recorder = Recorder(spinner)
     replay = Replay(spinner, track)
+    replay.playing = playing
     wait_for(lambda: bridge.lifecycle_state() == 'active', message='bridge active')
     return robot, bridge, recorder, replay
 
@@ -158,11 +169,12 @@ def key_point_errors(robot_samples, published, frames_q, kin, lag):
 
 
 def test_robot_follows_recorded_avatar_within_tolerance(spinner, wait_for, track):
-    robot, bridge, recorder, replay = start_graph(spinner, wait_for, track)
+    robot, bridge, recorder, replay = start_graph(spinner, wait_for, track, playing=False)
     start_pose = robot.robot.positions.copy()
     wait_for(lambda: bridge.core.safety.mode is Mode.TRACKING, timeout=15,
              message='the ramp-in to end')
     tracking_from = time.monotonic()
+    replay.playing = True   # the avatar stood still during the ramp-in; now it moves
     wait_for(lambda: replay.frame >= track.num_frames + 30, timeout=20,
              message='the motion to play and the avatar to hold still for 1 s')
     end = time.monotonic()

@@ -43,7 +43,7 @@ from simxr_data.core.egocentric import EgocentricRenderer, RenderConfig
 from simxr_data.core.randomization import RandomizationConfig, sample
 from simxr_data.errors import DatasetError, MotionInputError
 from simxr_sensors.core.bag.qos import QosSpec
-from simxr_sensors.core.bag.writer import BagWriter
+from simxr_sensors.core.bag.writer import BagWriter, CHUNK_COMPRESSIONS
 from simxr_sensors.core.rig import find_rig, matrix_to_quat_wxyz, Rig
 from simxr_sim.core.humanoid import smpl
 
@@ -77,7 +77,8 @@ class DatasetConfig:
         fps: frame rate; 0 takes the rig's camera rate.
         max_frames: keep at most this many frames per sequence (0: all).
         topic_prefix: namespace of the headset topics.
-        chunk_size: MCAP chunk size (bytes).
+        chunk_size: MCAP chunk size (bytes, before compression).
+        compression: MCAP chunk compression: 'none', 'zstd' or 'lz4' (see BagWriter).
         license: override of the license recorded for every source motion ('' : detect).
 
     """
@@ -92,6 +93,7 @@ class DatasetConfig:
     max_frames: int = 0
     topic_prefix: str = '/headset'
     chunk_size: int = 1 << 20
+    compression: str = 'none'
     license: str = ''  # noqa: A003 - the manifest field's name
 
     def __post_init__(self) -> None:
@@ -101,6 +103,9 @@ class DatasetConfig:
                                '(train, val, test) >= 0 that sum to 1')
         if self.seed < 0 or self.max_frames < 0 or self.fps < 0:
             raise DatasetError('DatasetConfig.seed, max_frames and fps must be >= 0')
+        if self.compression not in CHUNK_COMPRESSIONS:
+            raise DatasetError(f'DatasetConfig.compression = {self.compression!r}; use one of '
+                               f'{", ".join(CHUNK_COMPRESSIONS)}')
         if not self.topic_prefix.startswith('/'):
             raise DatasetError(f'DatasetConfig.topic_prefix = {self.topic_prefix!r} must start '
                                'with /')
@@ -241,7 +246,8 @@ def write_sequence(spec: str, name: str, bag_dir: Path, config: DatasetConfig, r
         height_scale=motion.height_scale))
     store = messages.typestore()
     factory = messages.MessageFactory(store)
-    writer = BagWriter(bag_dir, chunk_size=config.chunk_size, typestore=store)
+    writer = BagWriter(bag_dir, chunk_size=config.chunk_size, typestore=store,
+                       compression=config.compression)
     try:
         topics = _topics(config, rig)
         for topic, (msgtype, qos) in topics.items():

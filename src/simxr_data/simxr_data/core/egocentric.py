@@ -119,7 +119,6 @@ class EgocentricRenderer:
             config.height_scale, offscreen=self.plan.atlas_size,
             headset_offset=(off.translation + np.array([0.03, 0.0, 0.0]), off.quat_wxyz))
         self.data = mujoco.MjData(self.model)
-        self._head = smpl.body_index(rig.head_body)
         self._gl = mujoco.GLContext(*self.plan.atlas_size)
         self._gl.make_current()
         self._scene = mujoco.MjvScene(self.model, maxgeom=500)
@@ -162,10 +161,7 @@ class EgocentricRenderer:
     def headset_pose(self, body_pos: np.ndarray, body_quat: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray]:
         """Return the headset's world pose (position, wxyz) for these body poses."""
-        rot_head = quat_to_matrix(body_quat[self._head])
-        off = self.rig.head_offset
-        pos = body_pos[self._head] + rot_head @ off.translation
-        return pos, matrix_to_quat_wxyz(rot_head @ off.rotation)
+        return headset_pose(self.rig, body_pos, body_quat)
 
     # -- randomization ------------------------------------------------------------------------
 
@@ -331,6 +327,21 @@ class EgocentricRenderer:
     def __exit__(self, *exc: object) -> None:
         """Close the renderer."""
         self.close()
+
+
+def headset_pose(rig: Rig, body_pos: np.ndarray, body_quat: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return the headset's world pose (position, wxyz) on the rig's head body.
+
+    ``body_pos`` (24, 3) and ``body_quat`` (24, 4, wxyz) are the reference body's world poses
+    in SMPL order; the headset sits at the rig's ``head_offset`` in the head body's frame.
+    """
+    head = smpl.body_index(rig.head_body)
+    rot_head = quat_to_matrix(body_quat[head])
+    off = rig.head_offset
+    pos = np.asarray(body_pos[head], dtype=np.float64) + rot_head @ off.translation
+    return pos, matrix_to_quat_wxyz(rot_head @ off.rotation)
 
 
 def frames_in_view(cameras: Sequence[CameraModel], headset_pos: np.ndarray,

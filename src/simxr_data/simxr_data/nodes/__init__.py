@@ -1,1 +1,1 @@
-"""ROS nodes of simxr_data (none yet: datasets are written offline by ``simxr data``)."""
+"""ROS nodes of simxr_data (none yet: datasets are written offline by ``simxr dataset``)."""

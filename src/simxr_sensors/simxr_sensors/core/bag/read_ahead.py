@@ -5,7 +5,7 @@ import threading
 from typing import Iterator, Optional, Union
 
 from simxr_sensors.core.bag.source import BagMessage
-from simxr_sensors.errors import BagError
+from simxr_sensors.errors import BagCorruptError, BagError
 
 
 class EndOfBag:
@@ -46,6 +46,10 @@ class ReadAhead:
             self._put(END)
         except BagError as exc:
             self._put(exc)
+        except Exception as exc:  # noqa: B902 - a dead reader thread would stall playback
+            self._put(BagCorruptError(f'reading the bag failed ({type(exc).__name__}: {exc}); '
+                                      'the storage file is damaged: copy it again, or for a '
+                                      'recording cut short run `simxr bag repair`'))
         finally:
             close = getattr(self._messages, 'close', None)
             if close is not None:

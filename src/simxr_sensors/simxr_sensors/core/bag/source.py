@@ -3,6 +3,7 @@
 from dataclasses import dataclass
 from pathlib import Path
 import re
+import struct
 from typing import Dict, Iterator, List, Optional, Sequence, Tuple
 
 from rosbags.interfaces import Connection, ConnectionExtRosbag2
@@ -15,6 +16,11 @@ from simxr_sensors.errors import BagCorruptError, BagNotFoundError, BagTopicErro
 
 #: One recorded message: (topic, receive time in ns, CDR bytes).
 BagMessage = Tuple[str, int, bytes]
+#: What every complete MCAP file starts and ends with.
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+#: What rosbags' readers raise on damaged storage files.
+_READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, AssertionError, TypeError,
+                IndexError, struct.error)
 
 
 @dataclass(frozen=True)
@@ -33,6 +39,22 @@ def _hint(path: Path) -> str:
             'to rebuild metadata.yaml and the MCAP index')
 
 
+def truncated_mcap(path: Path) -> Optional[Tuple[Path, int]]:
+    """Return (file, size) of the first .mcap file of a bag that lacks the closing magic."""
+    files = [path] if path.is_file() else sorted(path.glob('*.mcap'))
+    for file in files:
+        if file.suffix != '.mcap':
+            continue
+        with file.open('rb') as bio:
+            size = bio.seek(0, 2)
+            if size >= 2 * len(MCAP_MAGIC):
+                bio.seek(-len(MCAP_MAGIC), 2)
+                if bio.read() == MCAP_MAGIC:
+                    continue
+        return file, size
+    return None
+
+
 class BagSource:
     """An open bag: metadata, topic table and time-ordered raw messages."""
 
@@ -48,7 +70,14 @@ class BagSource:
         except FileNotFoundError:
             raise BagCorruptError(f'bag {self.path} has no metadata.yaml; '
                                   + _hint(self.path)) from None
-        except (ReaderError, OSError, ValueError, KeyError, AssertionError) as exc:
+        except _READ_ERRORS as exc:
+            cut = truncated_mcap(self.path)
+            if cut is not None:
+                raise BagCorruptError(
+                    f'cannot open bag {self.path}: its MCAP file {cut[0].name} is truncated '
+                    f'({cut[1]} bytes, no MCAP footer: a copy cut short, a full disk or a '
+                    f'killed recording); run `simxr bag repair {self.path}` to keep every '
+                    'complete chunk, or copy the bag again') from None
             raise BagCorruptError(f'cannot open bag {self.path}: {exc or type(exc).__name__}; '
                                   + _hint(self.path)) from None
         self._connections: Dict[str, List[Connection]] = {}
@@ -142,8 +171,9 @@ class BagSource:
         try:
             for conn, stamp, data in self._reader.messages(conns, start_ns, stop_ns):
                 yield conn.topic, stamp, bytes(data)
-        except (ReaderError, OSError, ValueError, KeyError, AssertionError) as exc:
-            raise BagCorruptError(f'reading bag {self.path} failed: {exc}; '
+        except Exception as exc:  # noqa: B902 - rosbags and its codecs raise many kinds
+            raise BagCorruptError(f'reading bag {self.path} failed ({type(exc).__name__}: '
+                                  f'{exc}); the storage file is damaged: '
                                   + _hint(self.path)) from None
 
     def close(self) -> None:

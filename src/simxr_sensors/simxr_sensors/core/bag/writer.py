@@ -4,6 +4,11 @@ Incremental MCAP bag writer (rosbag2 metadata version 9, as ROS 2 Jazzy writes).
 Messages go into MCAP chunks; a chunk is written to the file when it reaches `chunk_size`
 or when `flush()` is called (the recorder calls it periodically), so a recorder killed with
 SIGKILL loses at most the unflushed chunk: `simxr bag repair` recovers the rest.
+
+Chunks can be compressed (`compression`): 'zstd' is rosbags' MCAP storage compression (what
+rosbag2's `zstd_*` storage presets write), 'lz4' the other codec MCAP readers must support.
+Either way the compression lives inside the MCAP file (metadata.yaml says no rosbag2 file or
+message compression), and every MCAP reader, rosbags' and the mcap library's, reads it.
 """
 
 from pathlib import Path
@@ -11,7 +16,7 @@ import threading
 from typing import Dict, Optional, Sequence, Tuple
 
 from rosbags.interfaces import Connection
-from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer, WriterError
 from rosbags.typesys.store import Typestore
 
 from simxr_sensors.core.bag.msgdefs import definition_and_hash, jazzy_typestore
@@ -22,6 +27,8 @@ from simxr_sensors.errors import BagError, MessageTypeError
 JAZZY_METADATA_VERSION = 9
 #: What metadata.yaml says in ros_distro (rosbags itself writes 'rosbags').
 ROS_DISTRO = 'jazzy'
+#: MCAP chunk compressions the writer offers.
+CHUNK_COMPRESSIONS = ('none', 'zstd', 'lz4')
 
 
 def set_ros_distro(bag_dir: Path, distro: str = ROS_DISTRO) -> None:
@@ -37,9 +44,13 @@ class BagWriter:
 
     def __init__(self, path: Path, chunk_size: int = 2 ** 20,
                  typestore: Optional[Typestore] = None,
-                 prefixes: Sequence[Path] = ()) -> None:
-        """Create the bag directory `path` (it must not exist yet)."""
+                 prefixes: Sequence[Path] = (), compression: str = 'none') -> None:
+        """Create the bag directory `path` (it must not exist yet); see CHUNK_COMPRESSIONS."""
+        if compression not in CHUNK_COMPRESSIONS:
+            raise BagError(f'unknown MCAP chunk compression {compression!r}; choose one of '
+                           f'{", ".join(CHUNK_COMPRESSIONS)}')
         self.path = Path(path)
+        self.compression = compression
         self._chunk_size = chunk_size
         self._typestore = typestore or jazzy_typestore()
         self._prefixes = list(prefixes)
@@ -47,11 +58,17 @@ class BagWriter:
         self._connections: Dict[str, Connection] = {}
         self._writer = Writer(self.path, version=JAZZY_METADATA_VERSION,
                               storage_plugin=StoragePlugin.MCAP)
+        if compression == 'zstd':
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         try:
             self._writer.open()
         except WriterError as exc:
             raise BagError(f'cannot create bag {self.path}: {exc}; choose another output '
                            'path (the recorder never overwrites a bag)') from None
+        if compression == 'lz4':  # rosbags' MCAP storage compresses chunks with one callable
+            import lz4.frame
+            self._writer.storage.compression = 'lz4'
+            self._writer.storage.compressor = lz4.frame.compress
         self._closed = False
 
     @property
