@@ -72,6 +72,11 @@ class TeleopBridge(LifecycleNode):
                 self.get_logger().error(f'{callback.__name__} failed: {exc}')
         return guarded
 
+    def destroy_node(self) -> None:
+        """Destroy the node, and its lifecycle state machine now (rclpy leaves it to the GC)."""
+        super().destroy_node()
+        self._state_machine.destroy_when_not_in_use()
+
     def lifecycle_state(self) -> str:
         """Label of the current lifecycle state ('unconfigured', 'inactive', 'active', ...)."""
         return self._state_machine.current_state[1]
@@ -172,6 +177,8 @@ class TeleopBridge(LifecycleNode):
 
     # --- inputs -----------------------------------------------------------------------------
     def _on_state(self, msg: HumanoidState) -> None:
+        if self.core is None:
+            return
         now = time.monotonic()
         pos, quat = convert.avatar_arrays(msg)
         why = self.core.on_avatar(now, pos, quat, bool(msg.fallen))
@@ -181,10 +188,11 @@ class TeleopBridge(LifecycleNode):
         self._report(self.core.safety.take_events())
 
     def _on_headset(self, msg: HeadsetObservation) -> None:
-        self.core.on_headset(time.monotonic())
+        if self.core is not None:
+            self.core.on_headset(time.monotonic())
 
     def _on_robot_state(self, msg: JointState) -> None:
-        if not self.core.on_robot_state(msg.name, msg.position):
+        if self.core is not None and not self.core.on_robot_state(msg.name, msg.position):
             self.get_logger().warning('robot joint state lacks driven joints or holds NaN',
                                       throttle_duration_sec=5.0)
 
@@ -226,7 +234,7 @@ class TeleopBridge(LifecycleNode):
 
     def _on_cycle(self) -> None:
         core = self.core
-        if self.lifecycle_state() != 'active':
+        if core is None or self.lifecycle_state() != 'active':
             return
         command = core.cycle(time.monotonic())
         self._report(command.events)
