@@ -6,15 +6,15 @@ drives the sim node in lockstep (or in real time). Loads the same ``motions`` as
 """
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from simxr_msgs.msg import HumanoidState, PDTarget
 from simxr_policy.core.reference_pd import ReferencePDConfig, ReferencePDPolicy
 from simxr_policy.errors import PolicyError
 from simxr_sim.core.reference import build_library
+from simxr_sim.errors import SimError
 from simxr_sim.nodes.params import declare_config
+from simxr_sim.nodes.runtime import spin_node
 from simxr_sim.nodes.sim_node import STATE_QOS
 
 
@@ -53,17 +53,7 @@ class PDBaselineNode(Node):
 
 def main(args=None) -> None:
     """Run the baseline until SIGINT/SIGTERM."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PDBaselineNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(PDBaselineNode, 'pd_baseline_node', args, startup_errors=(PolicyError, SimError))
 
 
 if __name__ == '__main__':

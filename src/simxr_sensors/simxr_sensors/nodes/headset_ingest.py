@@ -29,7 +29,6 @@ import array
 from collections import Counter, deque
 from dataclasses import dataclass, field
 import math
-import sys
 import threading
 import time
 from typing import Any, Callable, Optional
@@ -37,9 +36,7 @@ from typing import Any, Callable, Optional
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Twist, Vector3
 import numpy as np
-import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
@@ -57,6 +54,7 @@ from simxr_sensors.core.validate import (check_size, image_to_mono, PoseValidato
                                          StampOrder, TimeJump, ValidationConfig)
 from simxr_sensors.errors import SensorsError
 from simxr_sim.nodes.params import declare_config
+from simxr_sim.nodes.runtime import spin_node
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
@@ -571,22 +569,7 @@ class HeadsetIngestNode(Node):
 
 def main(args: Optional[list[str]] = None) -> None:
     """Console entry point: ``headset_ingest --ros-args --params-file headset_ingest.yaml``."""
-    rclpy.init(args=args if args is not None else sys.argv)
-    node = None
-    try:
-        node = HeadsetIngestNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except SensorsError as exc:
-        print(f'headset_ingest: {exc}', file=sys.stderr)
-        sys.exit(1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(HeadsetIngestNode, 'headset_ingest', args, startup_errors=(SensorsError,))
 
 
 if __name__ == '__main__':

@@ -15,8 +15,6 @@ from typing import Callable
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TransformStamped
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -31,6 +29,7 @@ from simxr_sim.core.task import FallConfig
 from simxr_sim.errors import SimError
 from simxr_sim.nodes import convert
 from simxr_sim.nodes.params import declare_config
+from simxr_sim.nodes.runtime import spin_node
 from simxr_sim.nodes.tf_broadcast import StaticTransformBroadcaster, TransformBroadcaster
 from visualization_msgs.msg import MarkerArray
 
@@ -261,20 +260,7 @@ class SimNode(Node):
 
 def main(args=None) -> None:
     """Run the sim node until SIGINT/SIGTERM."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except SimError as exc:
-        print(f'sim_node: {exc}')
-        raise SystemExit(2)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(SimNode, 'sim_node', args, startup_errors=(SimError,))
 
 
 if __name__ == '__main__':

@@ -16,11 +16,10 @@ from typing import Callable
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from simxr_sim.nodes.params import declare_config
+from simxr_sim.nodes.runtime import spin_node
 from simxr_teleop.core.robot import load_description
 from simxr_teleop.core.sim_robot import SimRobot, SimRobotConfig
 from simxr_teleop.errors import TeleopError
@@ -135,20 +134,7 @@ class SimRobotNode(Node):
 
 def main(args=None) -> None:
     """Run the simulated robot until SIGINT/SIGTERM."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimRobotNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except TeleopError as exc:
-        print(f'sim_robot: {exc}')
-        raise SystemExit(2)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(SimRobotNode, 'sim_robot', args, startup_errors=(TeleopError,))
 
 
 if __name__ == '__main__':

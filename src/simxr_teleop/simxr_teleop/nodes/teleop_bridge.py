@@ -20,13 +20,12 @@ from typing import Callable, Optional
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from simxr_msgs.msg import HeadsetObservation, HumanoidState
 from simxr_sim.nodes.params import declare_config
+from simxr_sim.nodes.runtime import spin_node
 from simxr_sim.nodes.sim_node import STATE_QOS
 from simxr_teleop.core.bridge import BridgeConfig, TeleopCore
 from simxr_teleop.core.safety import CONTINUOUS, Mode, Reason
@@ -295,17 +294,7 @@ class TeleopBridge(LifecycleNode):
 
 def main(args=None) -> None:
     """Run the bridge until SIGINT/SIGTERM."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = TeleopBridge()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(TeleopBridge, 'teleop_bridge', args, startup_errors=(TeleopError,))
 
 
 if __name__ == '__main__':
