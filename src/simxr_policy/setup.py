@@ -30,6 +30,7 @@ setup(
         ],
         'simxr.commands': [
             'train = simxr_policy.cli_train:register',
+            'eval = simxr_policy.cli_eval:register',
         ],
     },
 )

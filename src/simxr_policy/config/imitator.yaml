@@ -1,6 +1,7 @@
 # simxr train imitator --config src/simxr_policy/config/imitator.yaml --out out/train/imitator
 # Fields of simxr_policy.core.train.TrainConfig; omitted ones keep their documented defaults.
-# This is the CPU run shipped in src/simxr_policy/checkpoints/ (procedural motions only).
+# A run on the built-in procedural motions only: it needs no external data. The shipped
+# imitator is trained with imitator_bandai.yaml on real motion capture.
 seed: 0
 motions:
   - procedural:stand:10:0

@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 from simxr_policy.core import checkpoint as ckpt
 from simxr_policy.core.train import FINAL, LAST, plot_learning_curve, train
@@ -40,3 +41,57 @@ def test_resume_refuses_other_motions_or_config(tmp_path, tiny_config):
     with pytest.raises(PolicyConfigError, match='another config'):
         train(replace(tiny_config, seed=5), tmp_path / 'run', resume=True,
               progress=lambda s: None)
+
+
+def _levitation(path):
+    """Write a motion no humanoid can follow without an external force: rising 1 m in 1 s."""
+    from dataclasses import replace
+    from simxr_sim.core.motion import rest_motion, save
+    m = rest_motion(30)
+    trans = m.root_trans.copy()
+    trans[:, 2] += np.linspace(0.0, 1.0, 30)
+    return save(replace(m, root_trans=trans, name='levitate'), path)
+
+
+def test_an_unfollowable_motion_fails_cleanly_and_is_reported(tmp_path, tiny_config):
+    from dataclasses import replace
+    lines = []
+    config = replace(tiny_config, motions=('procedural:stand:1', str(_levitation(
+        tmp_path / 'levitate.npz'))))
+    result = train(config, tmp_path / 'run', progress=lines.append)
+    assert result.iteration == config.total_iterations
+    assert result.last_eval['failed'] == ['levitate']
+    evals = [json.loads(x) for x in (tmp_path / 'run' / 'evals.jsonl').read_text().splitlines()]
+    assert all('levitate' in e['failed'] for e in evals)
+    assert any('succ 0.50' in line for line in lines)
+
+
+def test_validation_motions_are_evaluated_and_must_be_held_out(tmp_path, tiny_config):
+    from dataclasses import replace
+    config = replace(tiny_config, val_motions=('procedural:wave:1',))
+    train(config, tmp_path / 'run', progress=lambda s: None)
+    evals = [json.loads(x) for x in (tmp_path / 'run' / 'evals.jsonl').read_text().splitlines()]
+    assert [e['val']['num_motions'] for e in evals] == [1, 1]
+    rows = [json.loads(x) for x in (tmp_path / 'run' / 'scalars.jsonl').read_text().splitlines()]
+    assert 'val/g_mpjpe_mm' in rows[1] and 'val/g_mpjpe_mm' not in rows[0]
+    with pytest.raises(PolicyConfigError, match='held out'):
+        train(replace(tiny_config, val_motions=tiny_config.motions[:1]), tmp_path / 'bad',
+              progress=lambda s: None)
+
+
+@pytest.mark.slow
+def test_same_seed_and_config_give_the_same_first_1000_updates(tmp_path, tiny_config):
+    """50 iterations x 4 epochs x 5 minibatches = 1,000 gradient updates, twice, bit for bit."""
+    from dataclasses import replace
+    config = replace(tiny_config, total_iterations=50, checkpoint_every=50,
+                     ppo=replace(tiny_config.ppo, epochs=4, minibatches=5),
+                     sampler=replace(tiny_config.sampler, eval_every=25))
+    a = train(config, tmp_path / 'a', progress=lambda s: None)
+    b = train(config, tmp_path / 'b', progress=lambda s: None)
+    wa, wb = _weights(a.checkpoint), _weights(b.checkpoint)
+    assert all(torch.equal(wa[k], wb[k]) for k in wa)
+    rows = [(tmp_path / r / 'scalars.jsonl').read_text().splitlines() for r in 'ab']
+    strip = [[{k: v for k, v in json.loads(x).items() if not k.startswith(('wall', 'perf'))}
+              for x in r] for r in rows]
+    assert strip[0] == strip[1] and len(strip[0]) == 50
+    assert len({r['reward/total'] for r in strip[0]}) > 1  # it did learn something

@@ -16,6 +16,7 @@ import numpy as np
 
 from simxr_sim.core import motion as mo
 from simxr_sim.core.humanoid import smpl
+from simxr_sim.core.motion.collection import import_folder
 
 
 def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -24,9 +25,11 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest='motion_command', required=True)
 
     imp = sub.add_parser('import', help='convert BVH / AMASS / procedural to a project .npz')
-    imp.add_argument('source', help='a .bvh or AMASS .npz file, or procedural:<kind> '
-                     f'({", ".join(mo.KINDS)})')
-    imp.add_argument('-o', '--output', required=True, help='the .npz to write')
+    imp.add_argument('source', help='a .bvh or AMASS .npz file, procedural:<kind> '
+                     f'({", ".join(mo.KINDS)}), or a folder of them (imported recursively)')
+    imp.add_argument('-o', '--output', required=True,
+                     help='the .npz to write; for a folder source, the folder that receives '
+                     'the .npz files and the train/val/test.txt motion lists')
     imp.add_argument('--format', default='auto', choices=['auto', 'bvh', 'amass', 'procedural'])
     imp.add_argument('--fps', type=float, default=None,
                      help='resample to this rate (procedural: the generation rate, default 30)')
@@ -59,7 +62,27 @@ def _load_any(path: str) -> mo.Motion:
     return mo.import_motion(path)
 
 
+def _cmd_import_folder(args: argparse.Namespace, cfg: mo.RetargetConfig) -> int:
+    def progress(i: int, n: int, name: str) -> None:
+        if i % 50 == 0 or i == n - 1:
+            print(f'[{i + 1}/{n}] {name}', flush=True)
+
+    report = import_folder(args.source, args.output, cfg, progress=progress)
+    for path, reason in report.skipped:
+        print(f'skipped {path}: {reason}', file=sys.stderr)
+    counts = ', '.join(f'{k} {len(v)}' for k, v in report.splits.items())
+    print(f'wrote {report.imported} motions to {args.output} ({report.reused} already there; '
+          f'{len(report.skipped)} skipped); splits: {counts}; train with '
+          f'motions: ["@{Path(args.output) / "train.txt"}"]')
+    return 0 if report.imported else 2
+
+
 def _cmd_import(args: argparse.Namespace) -> int:
+    if Path(args.source).is_dir():
+        return _cmd_import_folder(args, mo.RetargetConfig(
+            joint_map=args.joint_map, units=args.units, up_axis=args.up,
+            height_scale=args.height_scale, ground=not args.no_ground,
+            foot_skate=args.foot_skate))
     if args.source.startswith('procedural:'):  # the spec the sim node's motions take
         args.format, args.source = 'procedural', args.source.split(':', 1)[1]
     if args.format == 'procedural':

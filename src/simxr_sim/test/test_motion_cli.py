@@ -1,5 +1,7 @@
 """``simxr motion`` import / inspect / preview."""
 
+from pathlib import Path
+
 import numpy as np
 from simxr_sim import cli_motion
 from simxr_sim.core import motion as mo
@@ -35,3 +37,51 @@ def test_errors_are_one_line(tmp_path, capsys):
     bad.write_text('HIERARCHY\nROOT x\n')
     assert cli_motion.main(['motion', 'inspect', str(bad)]) == 2
     assert 'error:' in capsys.readouterr().err
+
+
+def _bvh_folder(root):
+    """Write three BVH clips (one in a sub-folder) and one broken file under ``root``."""
+    (root / 'sub').mkdir(parents=True)
+    for i, kind in enumerate(('walk', 'wave', 'squat')):
+        m = mo.generate(mo.ProceduralConfig(kind=kind, duration=0.5, seed=i))
+        folder = root / 'sub' if i == 2 else root
+        mo.write_bvh(mo.motion_to_bvh(m, up='y', units='cm'), folder / f'clip_{kind}.bvh')
+    (root / 'broken.bvh').write_text('HIERARCHY\nROOT x\n')
+
+
+def test_import_a_folder_writes_npz_and_split_lists(tmp_path, capsys):
+    from simxr_sim.core.motion.splits import split_of
+    from simxr_sim.core.reference import build_library
+    _bvh_folder(tmp_path / 'src')
+    out = tmp_path / 'motions'
+    assert cli_motion.main(['motion', 'import', str(tmp_path / 'src'), '-o', str(out)]) == 0
+    captured = capsys.readouterr()
+    assert 'wrote 3 motions' in captured.out and 'skipped' in captured.err
+    assert 'broken.bvh' in captured.err
+    listed = {}
+    for split in ('train', 'val', 'test'):
+        for line in (out / f'{split}.txt').read_text().splitlines():
+            if line.endswith('.npz'):
+                listed[Path(line).stem] = split
+    assert listed == {f'clip_{k}': split_of(f'clip_{k}') for k in ('walk', 'wave', 'squat')}
+    library = build_library([f'@{out / s}.txt' for s in ('train', 'val', 'test')], 30.0)
+    assert sorted(library.names) == ['clip_squat', 'clip_walk', 'clip_wave']
+    # A second import reuses every converted file (a no-op) and keeps the lists.
+    assert cli_motion.main(['motion', 'import', str(tmp_path / 'src'), '-o', str(out)]) == 0
+    assert '(3 already there' in capsys.readouterr().out
+
+
+def test_motion_lists_resolve_relative_paths_and_refuse_missing_files(tmp_path):
+    import pytest
+    from simxr_sim.core.reference import expand_specs
+    from simxr_sim.errors import ResetError
+    (tmp_path / 'lists').mkdir()
+    lst = tmp_path / 'lists' / 'set.txt'
+    lst.write_text('# comment\n\na.npz\nprocedural:walk:2  # inline comment\n/abs/b.npz\n')
+    assert expand_specs(['procedural:stand', f'@{lst}']) == [
+        'procedural:stand', str(tmp_path / 'lists' / 'a.npz'), 'procedural:walk:2', '/abs/b.npz']
+    with pytest.raises(ResetError, match='does not exist'):
+        expand_specs([f'@{tmp_path / "none.txt"}'])
+    (tmp_path / 'empty.txt').write_text('# nothing\n')
+    with pytest.raises(ResetError, match='name no motion'):
+        expand_specs([f'@{tmp_path / "empty.txt"}'])

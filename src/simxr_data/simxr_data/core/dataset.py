@@ -46,6 +46,7 @@ from simxr_sensors.core.bag.qos import QosSpec
 from simxr_sensors.core.bag.writer import BagWriter, CHUNK_COMPRESSIONS
 from simxr_sensors.core.rig import find_rig, matrix_to_quat_wxyz, Rig
 from simxr_sim.core.humanoid import smpl
+from simxr_sim.core.motion.splits import split_of, stable_fraction  # noqa: F401 (re-export)
 
 MANIFEST = 'manifest.json'
 FORMAT = 'simxr_egocentric_dataset'
@@ -130,19 +131,6 @@ class Progress:
         if self.done_frames <= 0:
             return float('inf')
         return self.elapsed_s * (self.total_frames - self.done_frames) / self.done_frames
-
-
-def stable_fraction(name: str) -> float:
-    """Return a number in [0, 1) from the SHA-256 of ``name`` (same on every machine)."""
-    return int(hashlib.sha256(name.encode('utf-8')).hexdigest()[:16], 16) / 2.0 ** 64
-
-
-def split_of(name: str, splits: Sequence[float] = (0.8, 0.1, 0.1)) -> str:
-    """Return 'train', 'val' or 'test' for a sequence name by its stable hash."""
-    x = stable_fraction(name)
-    if x < splits[0]:
-        return 'train'
-    return 'val' if x < splits[0] + splits[1] else 'test'
 
 
 def name_hash32(name: str) -> int:

@@ -16,8 +16,8 @@ Averages over motions weight each motion by its evaluated frames (PHC concatenat
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from typing import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Callable, Collection, Mapping
 
 import numpy as np
 
@@ -45,10 +45,21 @@ class MotionResult:
 
 
 @dataclass(frozen=True)
+class Trajectory:
+    """The simulated humanoid of one evaluated motion, per tick until it failed (m, wxyz, rad)."""
+
+    root_pos: np.ndarray    # (T, 3) pelvis position, world
+    root_quat: np.ndarray   # (T, 4) pelvis orientation, world, MuJoCo wxyz
+    hinges: np.ndarray      # (T, 69) hinge angles
+    frames: np.ndarray      # (T,) reference frame of each tick
+
+
+@dataclass(frozen=True)
 class EvalResult:
-    """Evaluation of a motion set."""
+    """Evaluation of a motion set (and the trajectories of the motions asked to record)."""
 
     motions: tuple[MotionResult, ...]
+    trajectories: Mapping[str, Trajectory] = field(default_factory=dict)
 
     @property
     def failed(self) -> tuple[str, ...]:
@@ -97,15 +108,17 @@ def _errors(sim: np.ndarray, ref: np.ndarray) -> tuple[float, float, float, floa
     return tuple(1000.0 * float(x) for x in (g, rel, vel, acc))
 
 
-def evaluate(policy: Policy, env: ImitationEnv, names: tuple[str, ...] | None = None
-             ) -> EvalResult:
+def evaluate(policy: Policy, env: ImitationEnv, names: tuple[str, ...] | None = None,
+             record: Collection[str] = ()) -> EvalResult:
     """
     Play every motion of ``names`` (default: the env's library) once; see the module.
 
     ``env`` must be built with ``auto_reset=False``; it runs ``env.num_envs`` motions at a
-    time. ``policy`` maps observations (N, D) to actions (N, 69).
+    time. ``policy`` maps observations (N, D) to actions (N, 69). The motions named in
+    ``record`` keep their simulated trajectory (for videos).
     """
     names = env.names if names is None else names
+    trajectories: dict[str, Trajectory] = {}
     index = {n: i for i, n in enumerate(env.names)}
     rate = env.config.humanoid.control_rate_hz
     results = []
@@ -121,6 +134,8 @@ def evaluate(policy: Policy, env: ImitationEnv, names: tuple[str, ...] | None = 
         alive[k:] = False
         ticks_up = np.zeros(env.num_envs, dtype=np.int64)
         sims, refs = [], []
+        kept = [j for j, m in enumerate(chunk) if env.names[m] in record]
+        poses: list[tuple[np.ndarray, ...]] = []
         for _ in range(int(last[:k].max())):
             out = env.step(policy(obs), rng=None)
             obs = out.obs
@@ -129,6 +144,10 @@ def evaluate(policy: Policy, env: ImitationEnv, names: tuple[str, ...] | None = 
             ref = env.reference(env.frame)
             sims.append(np.where(alive[:, None, None], env.state.body_pos[:, _METRIC], np.nan))
             refs.append(ref.pos[:, _METRIC])
+            if kept:
+                st = env.state
+                poses.append((st.body_pos[kept, 0].copy(), st.body_quat[kept, 0].copy(),
+                              st.joint_pos[kept].copy(), env.frame[kept].copy()))
             if not alive.any():
                 break
         sim_arr, ref_arr = np.array(sims), np.array(refs)  # (T, N, 11, 3)
@@ -139,4 +158,8 @@ def evaluate(policy: Policy, env: ImitationEnv, names: tuple[str, ...] | None = 
                 name=env.names[m], success=bool(up >= last[j]), time_up_s=up / rate,
                 duration_s=last[j] / rate, frames=up, g_mpjpe=errs[0], mpjpe=errs[1],
                 vel=errs[2], acc=errs[3]))
-    return EvalResult(tuple(results))
+        for i, j in enumerate(kept):
+            up = max(int(ticks_up[j]), 1)
+            trajectories[env.names[chunk[j]]] = Trajectory(
+                *(np.array([p[q][i] for p in poses[:up]]) for q in range(4)))
+    return EvalResult(tuple(results), trajectories)

@@ -10,6 +10,7 @@ optimizer state, for shipping.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -110,3 +111,30 @@ class _ActorOnly(torch.nn.Module):
     def __init__(self, model: ActorCritic) -> None:
         super().__init__()
         self.obs_norm, self.actor, self.log_std = model.obs_norm, model.actor, model.log_std
+
+
+@dataclass(frozen=True)
+class ImitatorNodeConfig:
+    """
+    Settings of the imitator policy node (ROS parameters of the same names).
+
+    Fields:
+        checkpoint: a checkpoint written by ``simxr train imitator``; empty: the shipped one.
+        motions: the motion specs the sim node plays (the node looks frames up by name).
+        control_rate_hz: the sim's control rate (Hz); must be the checkpoint's.
+        height_scale: the humanoid's height scale (the checkpoint must fit it).
+
+    """
+
+    checkpoint: str = ''
+    motions: tuple[str, ...] = ('procedural:walk',)
+    control_rate_hz: float = 30.0
+    height_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        """Check the motions and the rate."""
+        if not self.motions:
+            raise PolicyInputError('ImitatorNodeConfig.motions is empty: list the motions the '
+                                   'sim node plays')
+        if not self.control_rate_hz > 0.0 or not self.height_scale > 0.0:
+            raise PolicyInputError('control_rate_hz and height_scale must be > 0')

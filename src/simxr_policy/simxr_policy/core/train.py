@@ -55,7 +55,10 @@ class TrainConfig:
 
     Fields:
         seed: seeds numpy (episode starts) and torch (init, actions, minibatches).
-        motions: motion specs of the training set (.npz paths or procedural:...).
+        motions: motion specs of the training set (.npz paths, procedural:..., @list.txt).
+        val_motions: motion specs of a validation set that training never samples: evaluated
+            beside the training set at every hard-negative evaluation (the learning curve's
+            held-out figures); empty: none.
         total_iterations: PPO iterations of the run (the LR decays over them).
         max_wall_minutes: stop (with a checkpoint) after this wall time; None: no limit.
         checkpoint_every: iterations between checkpoints.
@@ -66,6 +69,7 @@ class TrainConfig:
 
     seed: int = 0
     motions: tuple[str, ...] = DEFAULT_MOTIONS
+    val_motions: tuple[str, ...] = ()
     total_iterations: int = 1000
     max_wall_minutes: float | None = None
     checkpoint_every: int = 25
@@ -93,10 +97,11 @@ class TrainResult:
     checkpoint: Path
 
 
-def load_library(config: TrainConfig) -> MotionLibrary:
-    """Load the training motions at the control rate."""
+def load_library(config: TrainConfig, specs: tuple[str, ...] | None = None) -> MotionLibrary:
+    """Load the training motions (or ``specs``) at the control rate."""
     h = config.env.humanoid
-    return build_library(config.motions, h.control_rate_hz, h.height_scale)
+    return build_library(config.motions if specs is None else specs, h.control_rate_hz,
+                         h.height_scale)
 
 
 def eval_env_config(config: EnvConfig, num_motions: int) -> EnvConfig:
@@ -186,6 +191,15 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     env = ImitationEnv(config.env, library, sampler)
     eval_env = ImitationEnv(eval_env_config(config.env, len(library.names)), library,
                             auto_reset=False)
+    val_env = None
+    if config.val_motions:
+        val_library = load_library(config, config.val_motions)
+        if set(val_library.names) & set(library.names):
+            raise PolicyConfigError('val_motions and motions share motions '
+                                    f'{sorted(set(val_library.names) & set(library.names))[:3]}'
+                                    '; a validation set must be held out')
+        val_env = ImitationEnv(eval_env_config(config.env, len(val_library.names)),
+                               val_library, auto_reset=False)
     iteration = start_iteration
     try:
         obs = env.reset_all(rng)
@@ -271,8 +285,12 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                 sampler.update(result_eval.failed, iteration)
                 last_eval = {**result_eval.summary(), 'iteration': iteration,
                              'failed': list(result_eval.failed)}
-                evals.write({**last_eval, 'ticks': global_ticks, 'wall_s': row['wall_s']})
                 row.update({f'eval/{k}': v for k, v in result_eval.summary().items()})
+                if val_env is not None:
+                    val_summary = evaluate(deterministic_policy(model), val_env).summary()
+                    last_eval['val'] = val_summary
+                    row.update({f'val/{k}': v for k, v in val_summary.items()})
+                evals.write({**last_eval, 'ticks': global_ticks, 'wall_s': row['wall_s']})
             scalars.write(row)
             progress(_progress_line(row, last_eval))
 
@@ -293,6 +311,8 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     finally:
         env.close()
         eval_env.close()
+        if val_env is not None:
+            val_env.close()
     done_all = iteration + 1 >= config.total_iterations
     path = save(iteration + 1, FINAL) if done_all else out / LAST
     return TrainResult(iteration + 1, global_ticks, wall_before + time.perf_counter() - t_start,
@@ -317,6 +337,10 @@ def _progress_line(row: dict, last_eval: dict | None) -> str:
     if last_eval is not None:
         line += (f' | succ {last_eval["success_rate"]:.2f} up '
                  f'{last_eval["mean_time_up_s"]:.1f}s g-mpjpe {last_eval["g_mpjpe_mm"]:.0f}mm')
+        if 'val' in last_eval:
+            val = last_eval['val']
+            line += (f' | val succ {val["success_rate"]:.2f} g-mpjpe '
+                     f'{val["g_mpjpe_mm"]:.0f}mm')
     return line
 
 
@@ -339,14 +363,17 @@ def plot_learning_curve(out_dir: str | Path) -> Path:
     axes[1].set(xlabel='env ticks (M)', ylabel='ticks', title='training episode length')
     if evals:
         et = np.array([e['ticks'] for e in evals]) / 1e6
-        axes[2].plot(et, [e['success_rate'] for e in evals], 'o-', label='success rate')
-        axes[2].plot(et, [e['mean_time_up_s'] / 10.0 for e in evals], 's-',
-                     label='mean time up / 10 s')
+        axes[2].plot(et, [e['success_rate'] for e in evals], 'o-', label='success, train')
         ax2 = axes[2].twinx()
-        ax2.plot(et, [e['g_mpjpe_mm'] for e in evals], 'r^-', label='G-MPJPE (mm)')
+        ax2.plot(et, [e['g_mpjpe_mm'] for e in evals], 'r^-', label='G-MPJPE train (mm)')
+        val = [e['val'] for e in evals if 'val' in e]
+        if val:
+            vt = np.array([e['ticks'] for e in evals if 'val' in e]) / 1e6
+            axes[2].plot(vt, [v['success_rate'] for v in val], 's-', label='success, val')
+            ax2.plot(vt, [v['g_mpjpe_mm'] for v in val], 'mv--', label='G-MPJPE val (mm)')
         ax2.set_ylabel('G-MPJPE (mm)')
         ax2.legend(loc='lower right', fontsize=7)
-    axes[2].set(xlabel='env ticks (M)', title='evaluation on the training motions (0.5 m)',
+    axes[2].set(xlabel='env ticks (M)', title='evaluation, no aid, 0.5 m (train / val)',
                 ylim=(0, 1.05))
     axes[2].legend(loc='upper left', fontsize=7)
     fig.tight_layout()

@@ -5,21 +5,20 @@ Subscribes ``humanoid_state`` and publishes ``pd_target`` for the same tick, so 
 drives the sim node in lockstep (or in real time). Loads the same ``motions`` as the sim.
 """
 
-import numpy as np
-from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from simxr_msgs.msg import HumanoidState, PDTarget
+from simxr_msgs.msg import HumanoidState
 from simxr_policy.core.reference_pd import ReferencePDConfig, ReferencePDPolicy
 from simxr_policy.errors import PolicyError
+from simxr_policy.nodes.policy_node import PolicyNode
 from simxr_sim.core.reference import build_library
 from simxr_sim.errors import SimError
 from simxr_sim.nodes.params import declare_config
 from simxr_sim.nodes.runtime import spin_node
-from simxr_sim.nodes.sim_node import STATE_QOS
 
 
-class PDBaselineNode(Node):
+class PDBaselineNode(PolicyNode):
     """Publish the reference's next pose as the PD target of every state."""
+
+    policy_name = ReferencePDPolicy.name
 
     def __init__(self, **kwargs) -> None:
         super().__init__('pd_baseline', **kwargs)
@@ -28,27 +27,13 @@ class PDBaselineNode(Node):
         height_scale = float(self.declare_parameter('height_scale', 1.0).value)
         config = declare_config(self, ReferencePDConfig)
         self.policy = ReferencePDPolicy(build_library(motions, rate, height_scale), config)
-        self.errors = 0
-        self.answered = 0
-        self.publisher = self.create_publisher(
-            PDTarget, 'pd_target', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-        self.create_subscription(HumanoidState, 'humanoid_state', self._on_state, STATE_QOS)
+        self.start()
         self.get_logger().info(f'PD-only baseline answering humanoid_state for motions: '
                                f'{", ".join(self.policy.library.names)}')
 
-    def _on_state(self, state: HumanoidState) -> None:
-        try:
-            targets = self.policy.act(state.motion_name, int(state.motion_frame))
-        except PolicyError as exc:
-            self.errors += 1
-            self.get_logger().error(f'cannot answer tick {state.tick}: {exc}',
-                                    throttle_duration_sec=1.0)
-            return
-        msg = PDTarget(tick=state.tick, policy=self.policy.name,
-                       targets=np.asarray(targets, dtype=float).tolist())
-        msg.header.stamp = state.header.stamp
-        self.publisher.publish(msg)
-        self.answered += 1
+    def act(self, state: HumanoidState):
+        """Return the reference pose ``lookahead_frames`` after the state's frame."""
+        return self.policy.act(state.motion_name, int(state.motion_frame))
 
 
 def main(args=None) -> None:

@@ -18,6 +18,7 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -94,6 +95,15 @@ class BagRecorderNode(Node):
 
     def discover(self) -> None:
         """Subscribe to every wanted topic that has publishers now."""
+        try:
+            self._discover()
+        except _rclpy.RCLError:
+            # SIGINT/SIGTERM shut the context down while the graph was being queried: the
+            # spin is ending and the bag is closed next; anything else is a real error.
+            if self.context.ok():
+                raise
+
+    def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subs or topic in self._skipped or not self.wanted(topic):
                 continue

@@ -23,6 +23,7 @@ from simxr_sim.core.motion.rotations import mat_to_quat
 from simxr_sim.errors import ResetError
 
 PROCEDURAL_PREFIX = 'procedural:'
+LIST_PREFIX = '@'  # '@path': a text file of motion specs, one per line
 
 
 @dataclass(frozen=True)
@@ -148,8 +149,38 @@ def load_motion(spec: str, height_scale: float = 1.0) -> Motion:
     return motion_lib.load(path)
 
 
+def expand_specs(specs: Iterable[str]) -> list[str]:
+    """
+    Expand motion-list specs: ``@list.txt`` becomes the specs its lines name.
+
+    A list file holds one spec per line (``#`` comments and blank lines skipped); relative
+    paths in it are relative to the list file, so a folder written by ``simxr motion import
+    DIR`` (npz files plus train/val/test lists) can be moved as a whole.
+    """
+    out: list[str] = []
+    for spec in specs:
+        if not spec.startswith(LIST_PREFIX):
+            out.append(spec)
+            continue
+        path = Path(spec[len(LIST_PREFIX):]).expanduser()
+        if not path.is_file():
+            raise ResetError(f'motion list {path} does not exist; write one with "simxr '
+                             'motion import DIR -o OUT" (OUT/train.txt, val.txt, test.txt)')
+        for line in path.read_text().splitlines():
+            line = line.split('#', 1)[0].strip()
+            if not line:
+                continue
+            if line.startswith((PROCEDURAL_PREFIX, LIST_PREFIX)) or Path(line).is_absolute():
+                out.append(line)
+            else:
+                out.append(str(path.parent / line))
+    if not out:
+        raise ResetError(f'the motion specs {list(specs)} name no motion')
+    return out
+
+
 def build_library(specs: Iterable[str], control_rate_hz: float,
                   height_scale: float = 1.0) -> MotionLibrary:
-    """Load every motion spec and resample it to the control rate."""
+    """Load every motion spec (``@list`` files expanded); resample it to the control rate."""
     return MotionLibrary(ReferenceTrack(load_motion(s, height_scale), control_rate_hz)
-                         for s in specs)
+                         for s in expand_specs(specs))

@@ -11,6 +11,7 @@ own frame. Body frames are world-aligned in the rest T-pose, so the local rotati
 from __future__ import annotations
 
 import dataclasses
+import os
 from pathlib import Path
 from typing import Mapping
 import zipfile
@@ -304,10 +305,16 @@ _REQUIRED = ('format', 'format_version', 'root_trans', 'local_quats', 'fps', 'na
 
 
 def save(motion: Motion, path: str | Path) -> Path:
-    """Write ``motion`` as a project ``.npz`` (no pickled objects); returns the path."""
+    """
+    Write ``motion`` as a project ``.npz`` (no pickled objects); returns the path.
+
+    The file appears atomically (written beside it, then renamed): a killed import never
+    leaves a truncated motion under the final name.
+    """
     path = Path(path)
     keys = sorted(motion.source)
-    with open(path, 'wb') as f:
+    partial = path.with_name(f'.{path.name}.partial')
+    with open(partial, 'wb') as f:
         np.savez_compressed(
             f,
             format=np.array(FORMAT_NAME),
@@ -321,6 +328,7 @@ def save(motion: Motion, path: str | Path) -> Path:
             source_keys=np.array(keys, dtype=str),
             source_values=np.array([motion.source[k] for k in keys], dtype=str),
         )
+    os.replace(partial, path)
     return path
 
 

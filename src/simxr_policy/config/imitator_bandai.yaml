@@ -1,0 +1,54 @@
+# The shipped imitator (src/simxr_policy/checkpoints/): PPO on the train split of the Bandai
+# Namco Research Motion Dataset (CC BY-NC 4.0), validated on its val split, on 2 CPU cores.
+#   simxr motion import ../shared/motions/bandai -o out/motions/bandai   # npz + split lists
+#   simxr train imitator --config src/simxr_policy/config/imitator_bandai.yaml \
+#       --out out/train/imitator_bandai
+# Fields of simxr_policy.core.train.TrainConfig; omitted ones keep their documented defaults.
+seed: 0
+motions: ['@out/motions/bandai/train.txt']
+val_motions: ['@out/motions/bandai/val.txt']
+total_iterations: 3000
+max_wall_minutes: 95
+checkpoint_every: 20
+torch_threads: 1            # 2 threads: 1.0 -> 5-11 s per update when the cores are shared
+env:
+  num_envs: 64
+  num_workers: 0            # 0: one physics process per CPU core
+  max_distance: 0.25        # PHC's training termination distance (m)
+  max_episode_ticks: 300
+  action_mode: residual     # PD target = reference hinge angles + residual_scale * action
+  residual_scale: 0.5
+  random_start: true
+  reward:                   # PHC's terms and weights
+    w_pos: 0.5
+    k_pos: 100.0
+    w_rot: 0.3
+    k_rot: 10.0
+    w_vel: 0.1
+    k_vel: 0.1
+    w_ang_vel: 0.1
+    k_ang_vel: 0.1
+    w_power: 0.0005
+    power_clip: 0.5
+ppo:
+  rollout_steps: 32
+  epochs: 4
+  minibatches: 4
+  lr_schedule: adaptive     # rl_games / PHC: keep the update's KL near target_kl
+  target_kl: 0.01
+  lr: 1.0e-4
+  lr_final: 1.0e-6
+  gamma: 0.97
+  gae_lambda: 0.95
+  clip: 0.2
+  vf_coef: 0.5
+  ent_coef: 0.0
+  max_grad_norm: 1.0
+network:
+  actor_hidden: [512, 256]
+  critic_hidden: [512, 256]
+  init_log_std: -2.3        # std 0.1 x residual_scale 0.5 = 0.05 rad of exploration noise
+sampler:
+  enabled: true
+  boost: 3.0
+  eval_every: 60            # an evaluation of the ~640 train clips costs ~45 s

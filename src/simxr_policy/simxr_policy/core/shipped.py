@@ -1,0 +1,32 @@
+"""Where the imitator shipped with the repository lives (installed share/ or the source tree)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from simxr_policy.errors import CheckpointError
+
+SHIPPED_CHECKPOINT = 'imitator_bandai.safetensors'
+_SOURCE_DIR = Path(__file__).resolve().parents[2] / 'checkpoints'
+
+
+def shipped_checkpoint() -> Path:
+    """
+    Return the path of the shipped imitator.
+
+    The installed copy (``share/simxr_policy/checkpoints``) comes first; the source tree's
+    ``src/simxr_policy/checkpoints`` serves a workspace built before the checkpoint was added.
+    """
+    candidates = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(Path(get_package_share_directory('simxr_policy')) / 'checkpoints')
+    except (ImportError, LookupError, ValueError):
+        pass
+    candidates.append(_SOURCE_DIR)
+    for folder in candidates:
+        if (folder / SHIPPED_CHECKPOINT).is_file():
+            return folder / SHIPPED_CHECKPOINT
+    raise CheckpointError(f'the shipped imitator {SHIPPED_CHECKPOINT} is in none of '
+                          f'{[str(c) for c in candidates]}; pass a checkpoint path or train one '
+                          'with "simxr train imitator"')

@@ -1,0 +1,74 @@
+"""
+What every policy node shares: humanoid_state in, pd_target out, counts on /diagnostics.
+
+A policy node answers each ``simxr_msgs/HumanoidState`` with a ``simxr_msgs/PDTarget`` for
+the same tick (so it drives the sim node in lockstep or in real time). A state it cannot act
+on (unknown motion, NaN, wrong sizes) is answered with nothing, logged (throttled) and
+counted; the node keeps running. ``/diagnostics`` reports the counts at 1 Hz.
+"""
+
+from typing import Sequence
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from simxr_msgs.msg import HumanoidState, PDTarget
+from simxr_policy.errors import PolicyError
+from simxr_sim.errors import SimError
+from simxr_sim.nodes.sim_node import STATE_QOS
+
+PD_TARGET_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class PolicyNode(Node):
+    """Base of the policy nodes: subclasses implement ``act`` and set ``policy_name``."""
+
+    policy_name = 'policy'
+
+    def __init__(self, node_name: str, **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        self.answered = 0
+        self.errors = 0
+        self.last_error = ''
+        self.publisher = self.create_publisher(PDTarget, 'pd_target', PD_TARGET_QOS)
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(1.0, self._publish_diagnostics)
+
+    def start(self) -> None:
+        """Subscribe once the subclass is ready to act."""
+        self.create_subscription(HumanoidState, 'humanoid_state', self._on_state, STATE_QOS)
+
+    def act(self, state: HumanoidState) -> Sequence[float]:
+        """Return the 69 PD targets (rad) for ``state``; raise PolicyError/SimError if unable."""
+        raise NotImplementedError
+
+    def diagnostic_values(self) -> dict:
+        """Extra key-values of this policy for /diagnostics."""
+        return {}
+
+    def _on_state(self, state: HumanoidState) -> None:
+        try:
+            targets = np.asarray(self.act(state), dtype=float)
+        except (PolicyError, SimError) as exc:
+            self.errors += 1
+            self.last_error = str(exc)
+            self.get_logger().error(f'cannot answer tick {state.tick}: {exc}',
+                                    throttle_duration_sec=1.0)
+            return
+        msg = PDTarget(tick=state.tick, policy=self.policy_name, targets=targets.tolist())
+        msg.header.stamp = state.header.stamp
+        self.publisher.publish(msg)
+        self.answered += 1
+
+    def _publish_diagnostics(self) -> None:
+        values = {'answered': self.answered, 'errors': self.errors,
+                  'last_error': self.last_error, **self.diagnostic_values()}
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if self.errors else DiagnosticStatus.OK,
+            name=f'{self.get_name()}: policy', hardware_id=self.policy_name,
+            message=f'{self.answered} states answered, {self.errors} rejected',
+            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics_publisher.publish(msg)
