@@ -99,7 +99,7 @@ workspace_inputs() {
   # install space (--symlink-install), so editing them needs none.
   find "$ROOT/src" \( -name package.xml -o -name CMakeLists.txt -o -name setup.py \
       -o -name setup.cfg -o -name '*.msg' -o -name '*.srv' -o -name '*.action' \
-      -o -path '*/config/*' -o -path '*/resource/*' \) -type f | LC_ALL=C sort
+      -o -path '*/config/*' -o -path '*/resource/*' -o -path '*/checkpoints/*' \) -type f | LC_ALL=C sort
 }
 
 colcon_build() {

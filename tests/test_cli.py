@@ -80,10 +80,13 @@ def test_launched_graph_runs_and_stops_on_sigint(spinner, ros_domain, wait_for):
 
 
 @pytest.mark.graph
-def test_demo_runs_end_to_end_and_writes_its_report(tmp_path, ros_domain):
-    result = _simxr('demo', '--seconds', '1', '--video-seconds', '0.5', '--out', str(tmp_path),
-                    env=ros_domain)
+@pytest.mark.parametrize('policy', ['imitator', 'pd_baseline'])
+def test_demo_runs_end_to_end_and_writes_its_report(tmp_path, ros_domain, policy):
+    result = _simxr('demo', '--policy', policy, '--seconds', '1', '--video-seconds', '0.5',
+                    '--out', str(tmp_path), env=ros_domain)
     assert result.returncode == 0, result.stderr[-2000:]
     assert 'ticks 30' in result.stdout and 'g_mpjpe_mm' in result.stdout
+    label = {'imitator': 'imitator on', 'pd_baseline': 'PD-only baseline on'}[policy]
+    assert label in result.stdout
     assert (tmp_path / 'demo.png').stat().st_size > 10_000
     assert (tmp_path / 'demo.mp4').stat().st_size > 1_000

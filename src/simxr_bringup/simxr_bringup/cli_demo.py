@@ -1,10 +1,10 @@
 """
 ``simxr demo``: the best end-to-end run the project can do today.
 
-It starts the sim node and the PD-only baseline policy in one process, drives the humanoid
-in lockstep through ROS topics along a reference motion (procedural by default, or any
-project motion file), shows progress, and writes a plot and a side-by-side video (simulated
-avatar | reference) to ``--out``. Falls are detected by the sim, which resets the episode
+It starts the sim node and a policy node in one process (the shipped motion imitator by
+default, or the PD-only baseline), drives the humanoid in lockstep through ROS topics along a
+reference motion (procedural by default, or any project motion file), shows progress, and
+writes a plot and a side-by-side video (simulated avatar | reference) to ``--out``. Falls are detected by the sim, which resets the episode
 onto the reference and carries on.
 """
 
@@ -20,6 +20,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from simxr_bringup.core.episode_log import EpisodeLog, plot, summary
 from simxr_msgs.msg import HumanoidState, ReferencePose
+from simxr_policy.errors import PolicyError
+from simxr_policy.nodes.imitator_node import ImitatorNode
 from simxr_policy.nodes.pd_baseline_node import PDBaselineNode
 from simxr_sim.nodes.convert import body_arrays
 from simxr_sim.nodes.sim_node import SimNode, STATE_QOS
@@ -52,7 +54,12 @@ class _Logger(Node):
         self.last_tick = msg.tick
 
 
-def _render_video(log: EpisodeLog, motion_spec: str, path: Path, max_seconds: float) -> Path:
+POLICIES = {'imitator': (ImitatorNode, 'imitator'), 'pd_baseline': (PDBaselineNode,
+                                                                   'PD-only baseline')}
+
+
+def _render_video(log: EpisodeLog, motion_spec: str, path: Path, max_seconds: float,
+                  policy_label: str) -> Path:
     from simxr_sim.core.reference import build_library
     from simxr_sim.core.render import AvatarRenderer, write_video
     import cv2
@@ -66,7 +73,7 @@ def _render_video(log: EpisodeLog, motion_spec: str, path: Path, max_seconds: fl
             ref_frame = track.num_frames and i % track.num_frames
             ref = renderer.render(log.ref_pos[i][0], log.ref_root_quat[i],
                                   track.hinge_pos[ref_frame])
-            for image, label in ((sim, 'simulated (PD baseline)'), (ref, 'reference')):
+            for image, label in ((sim, f'simulated ({policy_label})'), (ref, 'reference')):
                 cv2.putText(image, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
                             (255, 255, 255), 1, cv2.LINE_AA)
             yield np.concatenate([sim, ref], axis=1)
@@ -87,8 +94,15 @@ def run(args: argparse.Namespace) -> int:
         Parameter('reset_on_fall', value=True), Parameter('mode', value='lockstep')])
     rate = sim.config.humanoid.control_rate_hz
     log = EpisodeLog(control_rate_hz=rate)
-    nodes = [sim, PDBaselineNode(context=context, parameter_overrides=common),
-             _Logger(log, context)]
+    policy_class, policy_label = POLICIES[args.policy]
+    try:
+        policy = policy_class(context=context, parameter_overrides=common)
+    except PolicyError as exc:
+        print(f'demo: {exc}', file=sys.stderr)
+        sim.destroy_node()
+        rclpy.try_shutdown(context=context)
+        return 2
+    nodes = [sim, policy, _Logger(log, context)]
     for node in nodes:
         executor.add_node(node)
     # The initial state was published before the policy existed: re-send it by resetting.
@@ -96,8 +110,8 @@ def run(args: argparse.Namespace) -> int:
     sim._publish(sim.loop.physics.read_state())
     target_ticks = int(args.seconds * rate)
     start, last_report = time.monotonic(), 0.0
-    print(f'demo: {args.motion}, {args.seconds:g} s of simulated time, lockstep through ROS',
-          flush=True)
+    print(f'demo: {policy_label} on {args.motion}, {args.seconds:g} s of simulated time, '
+          'lockstep through ROS', flush=True)
     try:
         while len(log) < target_ticks:
             executor.spin_once(timeout_sec=1.0)
@@ -120,10 +134,11 @@ def run(args: argparse.Namespace) -> int:
     numbers = summary(log)
     print('demo: ' + ', '.join(f'{k} {v:.3g}' if isinstance(v, float) else f'{k} {v}'
                                for k, v in numbers.items()))
-    figure = plot(log, out / 'demo.png', f'PD-only baseline on {args.motion}')
+    figure = plot(log, out / 'demo.png', f'{policy_label} on {args.motion}')
     print(f'demo: plot  {figure}')
     if not args.no_video:
-        video = _render_video(log, args.motion, out / 'demo.mp4', args.video_seconds)
+        video = _render_video(log, args.motion, out / 'demo.mp4', args.video_seconds,
+                              policy_label)
         print(f'demo: video {video}')
     return 0
 
@@ -133,6 +148,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser('demo', help='drive the avatar end to end and report')
     parser.add_argument('--motion', default='procedural:walk:10',
                         help='project .npz motion or procedural:<kind>[:<s>[:<seed>]]')
+    parser.add_argument('--policy', choices=sorted(POLICIES), default='imitator',
+                        help='the policy node: the shipped imitator or the PD-only baseline')
     parser.add_argument('--seconds', type=float, default=10.0, help='simulated seconds')
     parser.add_argument('--out', default='out/demo', help='folder for the plot and video')
     parser.add_argument('--no-video', action='store_true', help='skip the video')

@@ -3,6 +3,7 @@
 
     simxr train imitator --config src/simxr_policy/config/imitator.yaml
         --out out/train/imitator --set env.num_envs=64 --set ppo.lr=2e-4 [--resume]
+    simxr train export out/train/imitator/last.safetensors -o shipped.safetensors --meta m.json
 
 The config file holds the fields of ``TrainConfig`` (``core/train.py``); ``--set key=value``
 overrides any of them (values parsed as YAML). Progress lines show the per-term reward and,
@@ -14,9 +15,11 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import sys
 
 from simxr_policy.core.config_io import apply_overrides, from_dict, load_yaml
+from simxr_policy.core.imitator import export_inference
 from simxr_policy.core.train import plot_learning_curve, train, TrainConfig
 from simxr_policy.errors import PolicyError
 from simxr_sim.errors import SimError
@@ -39,6 +42,14 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     imitator.add_argument('--print-config', action='store_true',
                           help='print the resolved config and exit')
     imitator.set_defaults(run=run_imitator)
+    export = sub.add_parser('export', help='write an inference-only copy of a checkpoint '
+                            '(no optimizer, RNG or critic) for shipping')
+    export.add_argument('checkpoint', help='a checkpoint of "simxr train imitator"')
+    export.add_argument('-o', '--output', required=True, help='the .safetensors to write')
+    export.add_argument('--meta', default=None,
+                        help='a JSON file of extra metadata (data attribution, license, '
+                        'training command, evaluation figures) to store with it')
+    export.set_defaults(run=run_export)
     return parser
 
 
@@ -46,6 +57,18 @@ def build_config(path: str | None, overrides: list[str]) -> TrainConfig:
     """Resolve the config file and the overrides into a TrainConfig."""
     data = load_yaml(path) if path else {}
     return from_dict(TrainConfig, apply_overrides(data, overrides))
+
+
+def run_export(args: argparse.Namespace) -> int:
+    """Export; return 0, or 2 on a bad checkpoint or metadata file."""
+    try:
+        extra = json.loads(Path(args.meta).read_text()) if args.meta else {}
+        path = export_inference(args.checkpoint, args.output, extra)
+    except (PolicyError, OSError, ValueError) as exc:
+        print(f'simxr train export: {exc}', file=sys.stderr)
+        return 2
+    print(f'wrote {path} and {path.with_suffix(".json")} ({path.stat().st_size / 1e6:.1f} MB)')
+    return 0
 
 
 def run_imitator(args: argparse.Namespace) -> int:

@@ -48,3 +48,21 @@ def test_tiny_run_through_the_command(tmp_path, capsys):
     bad = _parser().parse_args(['train', 'imitator', '--set', 'env.num_envs=0',
                                 '--out', str(tmp_path / 'bad')])
     assert bad.run(bad) == 2
+
+
+def test_export_writes_an_inference_checkpoint(tmp_path, tiny_config, capsys):
+    import json
+    from simxr_policy.core.imitator import Imitator
+    from simxr_policy.core.train import train
+    run = train(tiny_config, tmp_path / 'run', progress=lambda s: None)
+    meta = tmp_path / 'meta.json'
+    meta.write_text(json.dumps({'license': 'CC BY-NC 4.0'}))
+    args = _parser().parse_args(['train', 'export', str(run.checkpoint), '-o',
+                                 str(tmp_path / 'ship.safetensors'), '--meta', str(meta)])
+    assert args.run(args) == 0
+    shipped = Imitator.load(tmp_path / 'ship.safetensors')
+    assert shipped.meta['license'] == 'CC BY-NC 4.0' and shipped.meta['inference_only']
+    assert (tmp_path / 'ship.safetensors').stat().st_size < run.checkpoint.stat().st_size
+    bad = _parser().parse_args(['train', 'export', str(tmp_path / 'none.safetensors'), '-o',
+                                str(tmp_path / 'x.safetensors')])
+    assert bad.run(bad) == 2 and 'simxr train export' in capsys.readouterr().err
