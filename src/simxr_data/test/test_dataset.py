@@ -4,9 +4,14 @@ import argparse
 import importlib
 import json
 from pathlib import Path
+import resource
+import signal
+import subprocess
+import sys
 
 import numpy as np
 import pytest
+from rosbags.highlevel import AnyReader
 from simxr_data import cli_data
 from simxr_data.core import dataset
 from simxr_data.core.dataset import DatasetConfig, generate, split_of
@@ -191,3 +196,38 @@ def test_cli_generate_inspect_verify(tmp_path, capsys):
                               '--rig', 'aria', '--frames', '1', '--video',
                               str(tmp_path / 'v.avi'), '--video-frames', '2'])
     assert args.run(args) == 0 and sheet.is_file() and Path(tmp_path / 'v.avi').is_file()
+
+
+_FULL_DISK_CHILD = """
+import sys
+from simxr_data.core.dataset import DatasetConfig, generate
+from simxr_data.errors import DatasetError
+try:
+    generate(sys.argv[2:], sys.argv[1], DatasetConfig(rig='aria', max_frames=3, seed=7))
+except DatasetError as exc:
+    print(exc, file=sys.stderr)
+    sys.exit(2)
+"""
+
+
+def test_a_full_disk_is_a_clear_error_and_finished_bags_stay_valid(tmp_path):
+    """The kernel refuses writes past a file-size limit (RLIMIT_FSIZE) as a full disk would."""
+    out = tmp_path / 'ds'
+    generate(MOTIONS[:1], out, CONFIG)
+    first = out / 'bags' / dataset.sequence_name(MOTIONS[0])
+    limit = (first / f'{first.name}.mcap').stat().st_size // 2
+
+    def limit_file_size():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # get EFBIG instead of being killed
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    child = subprocess.run([sys.executable, '-c', _FULL_DISK_CHILD, str(out), *MOTIONS],
+                           preexec_fn=limit_file_size, capture_output=True, text=True,
+                           timeout=120)
+    assert child.returncode == 2, child.stderr[-2000:]
+    assert 'disk filled up' in child.stderr and 'procedural_wave_1_2' in child.stderr
+    assert [p.name for p in (out / 'bags').iterdir()] == [first.name]
+    with AnyReader([first]) as reader:
+        assert sum(1 for _ in reader.messages()) > 0
+    assert not json.loads((out / 'manifest.json').read_text())['complete']
+    assert generate(MOTIONS, out, CONFIG)['complete']  # space again: the rerun finishes
+    assert cli_data.verify_dataset(out) == []

@@ -323,10 +323,11 @@ def _prepare_output(out: Path) -> None:
 
 
 def _disk_error(exc: OSError, name: str) -> DatasetError:
-    if exc.errno == errno.ENOSPC:
-        return DatasetError(f'the disk filled up while writing sequence {name!r}; free space '
-                            'and rerun the same command: the finished bags stay valid and are '
-                            'skipped')
+    # ENOSPC: the disk is full; EDQUOT: a quota; EFBIG: a file-size limit (ulimit -f).
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+        return DatasetError(f'the disk filled up while writing sequence {name!r} '
+                            f'({exc.strerror}); free space (or raise the limit) and rerun the '
+                            'same command: the finished bags stay valid and are skipped')
     return DatasetError(f'writing sequence {name!r} failed: {exc}')
 
 
