@@ -27,6 +27,7 @@ setup(
         'simxr.commands': [
             'launch = simxr_bringup.cli_launch:register',
             'demo = simxr_bringup.cli_demo:register',
+            'teleop = simxr_bringup.cli_teleop:register',
         ],
     },
 )

@@ -4,8 +4,8 @@
 It starts the sim node and a policy node in one process (the shipped motion imitator by
 default, or the PD-only baseline), drives the humanoid in lockstep through ROS topics along a
 reference motion (procedural by default, or any project motion file), shows progress, and
-writes a plot and a side-by-side video (simulated avatar | reference) to ``--out``. Falls are detected by the sim, which resets the episode
-onto the reference and carries on.
+writes a plot and a side-by-side video (simulated avatar | reference) to ``--out``. Falls are
+detected by the sim, which resets the episode onto the reference and carries on.
 """
 
 import argparse
@@ -54,8 +54,8 @@ class _Logger(Node):
         self.last_tick = msg.tick
 
 
-POLICIES = {'imitator': (ImitatorNode, 'imitator'), 'pd_baseline': (PDBaselineNode,
-                                                                   'PD-only baseline')}
+POLICIES = {'imitator': (ImitatorNode, 'imitator'),
+            'pd_baseline': (PDBaselineNode, 'PD-only baseline')}
 
 
 def _render_video(log: EpisodeLog, motion_spec: str, path: Path, max_seconds: float,
