@@ -20,7 +20,8 @@ def _simxr(*args: str, **kwargs) -> subprocess.CompletedProcess:
 
 def test_every_package_subcommand_is_registered():
     subcommands = build_parser()._subparsers._group_actions[0].choices
-    assert {'launch', 'demo', 'motion', 'bag', 'dataset', 'data'} <= set(subcommands)
+    assert {'launch', 'demo', 'motion', 'bag', 'dataset', 'data', 'train', 'eval',
+            'teleop'} <= set(subcommands)
 
 
 def test_help_lists_subcommands():
@@ -61,9 +62,11 @@ def test_launch_of_unknown_executable_starts_nothing(tmp_path):
 
 
 @pytest.mark.graph
-def test_launched_graph_runs_and_stops_on_sigint(spinner, ros_domain, wait_for):
+@pytest.mark.parametrize('graph, policy', [('avatar_pd_baseline', 'pd_baseline'),
+                                           ('avatar_imitator', 'imitator')])
+def test_launched_graph_runs_and_stops_on_sigint(spinner, ros_domain, wait_for, graph, policy):
     launch = subprocess.Popen(
-        [sys.executable, '-m', 'simxr_bringup.cli', 'launch', 'avatar_pd_baseline'],
+        [sys.executable, '-m', 'simxr_bringup.cli', 'launch', graph],
         env=ros_domain, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         node = spinner.add(Node('launch_probe', context=spinner.executor.context))
@@ -76,7 +79,7 @@ def test_launched_graph_runs_and_stops_on_sigint(spinner, ros_domain, wait_for):
         launch.send_signal(signal.SIGINT)
         output, _ = launch.communicate(timeout=30)
     assert launch.returncode == 0, output
-    assert '[sim_node]' in output and '[pd_baseline]' in output
+    assert '[sim_node]' in output and f'[{policy}]' in output
 
 
 @pytest.mark.graph
