@@ -8,7 +8,7 @@ seed: 0
 motions: ['@out/motions/bandai/train.txt']
 val_motions: ['@out/motions/bandai/val.txt']
 total_iterations: 3000
-max_wall_minutes: 95
+max_wall_minutes: 140       # the shipped run: 2 h 20 min on 2 cores
 checkpoint_every: 20
 torch_threads: 1            # 2 threads: 1.0 -> 5-11 s per update when the cores are shared
 env:

@@ -16,11 +16,12 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+import signal
 import sys
 
 from simxr_policy.core.config_io import apply_overrides, from_dict, load_yaml
 from simxr_policy.core.imitator import export_inference
-from simxr_policy.core.train import plot_learning_curve, train, TrainConfig
+from simxr_policy.core.train import LAST, plot_learning_curve, train, TrainConfig
 from simxr_policy.errors import PolicyError
 from simxr_sim.errors import SimError
 
@@ -59,6 +60,11 @@ def build_config(path: str | None, overrides: list[str]) -> TrainConfig:
     return from_dict(TrainConfig, apply_overrides(data, overrides))
 
 
+def _interrupt(signum: int, frame: object) -> None:
+    """SIGTERM ends training like Ctrl-C: workers stop, the last checkpoint stays."""
+    raise KeyboardInterrupt
+
+
 def run_export(args: argparse.Namespace) -> int:
     """Export; return 0, or 2 on a bad checkpoint or metadata file."""
     try:
@@ -79,11 +85,25 @@ def run_imitator(args: argparse.Namespace) -> int:
             from simxr_policy.core.config_io import to_dict
             print(json.dumps(to_dict(config), indent=2))
             return 0
-        result = train(config, args.out, resume=args.resume,
-                       progress=lambda line: print(line, flush=True))
+        previous = signal.signal(signal.SIGTERM, _interrupt)
+        try:
+            result = train(config, args.out, resume=args.resume,
+                           progress=lambda line: print(line, flush=True))
+        finally:
+            signal.signal(signal.SIGTERM, previous)
     except (PolicyError, SimError) as exc:
         print(f'simxr train imitator: {exc}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        last = Path(args.out) / LAST
+        where = 'no checkpoint was written yet'
+        if last.is_file():
+            meta = json.loads(last.with_suffix('.json').read_text())
+            where = f'{last} holds iteration {meta["iteration"]}'
+
+        print(f'simxr train imitator: interrupted; {where}; continue with --resume',
+              file=sys.stderr)
+        return 130
     curve = plot_learning_curve(args.out)
     print(f'done: {result.iteration} iterations, {result.global_ticks:,} ticks, '
           f'{result.wall_s / 60:.1f} min; checkpoint {result.checkpoint}; curve {curve}')

@@ -1,10 +1,16 @@
 """``simxr train imitator``: parser, config file + overrides, bad keys, a tiny run."""
 
 import argparse
+import json
 from pathlib import Path
+import signal
+import subprocess
+import sys
 
 import pytest
 from simxr_policy.cli_train import build_config, register
+from simxr_policy.core.imitator import Imitator
+from simxr_policy.core.train import train
 from simxr_policy.errors import PolicyConfigError
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'imitator.yaml'
@@ -51,9 +57,6 @@ def test_tiny_run_through_the_command(tmp_path, capsys):
 
 
 def test_export_writes_an_inference_checkpoint(tmp_path, tiny_config, capsys):
-    import json
-    from simxr_policy.core.imitator import Imitator
-    from simxr_policy.core.train import train
     run = train(tiny_config, tmp_path / 'run', progress=lambda s: None)
     meta = tmp_path / 'meta.json'
     meta.write_text(json.dumps({'license': 'CC BY-NC 4.0'}))
@@ -66,3 +69,33 @@ def test_export_writes_an_inference_checkpoint(tmp_path, tiny_config, capsys):
     bad = _parser().parse_args(['train', 'export', str(tmp_path / 'none.safetensors'), '-o',
                                 str(tmp_path / 'x.safetensors')])
     assert bad.run(bad) == 2 and 'simxr train export' in capsys.readouterr().err
+
+
+TINY_SETS = ['--set', 'motions=[procedural:stand:1]', '--set', 'env.num_envs=2',
+             '--set', 'env.num_workers=1', '--set', 'ppo.rollout_steps=4',
+             '--set', 'sampler.eval_every=1000', '--set', 'checkpoint_every=1',
+             '--set', 'network.actor_hidden=[16]', '--set', 'network.critic_hidden=[16]']
+
+
+def test_sigterm_keeps_the_last_checkpoint_and_the_run_resumes(tmp_path, wait_for, capsys):
+    out = tmp_path / 'run'
+    command = ['train', 'imitator', '--out', str(out), '--set', 'total_iterations=100000',
+               *TINY_SETS]
+    child = subprocess.Popen([sys.executable, '-m', 'simxr_bringup.cli', *command],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for(lambda: (out / 'last.json').is_file() or child.poll() is not None,
+                 timeout=120.0, message='the first checkpoint')
+        child.send_signal(signal.SIGTERM)
+        _, err = child.communicate(timeout=60)
+    finally:
+        child.kill()
+    assert child.returncode == 130, err[-2000:]
+    assert 'interrupted' in err and '--resume' in err
+    done = json.loads((out / 'last.json').read_text())['iteration']
+    args = _parser().parse_args(['train', 'imitator', '--out', str(out), '--resume', '--set',
+                                 f'total_iterations={done + 2}', *TINY_SETS])
+    assert args.run(args) == 0
+    printed = capsys.readouterr().out
+    assert f'resumed {out / "last.safetensors"} at iteration {done}' in printed
+    assert f'done: {done + 2} iterations' in printed

@@ -373,9 +373,9 @@ def plot_learning_curve(out_dir: str | Path) -> Path:
             ax2.plot(vt, [v['g_mpjpe_mm'] for v in val], 'mv--', label='G-MPJPE val (mm)')
         ax2.set_ylabel('G-MPJPE (mm)')
         ax2.legend(loc='lower right', fontsize=7)
+        axes[2].legend(loc='upper left', fontsize=7)
     axes[2].set(xlabel='env ticks (M)', title='evaluation, no aid, 0.5 m (train / val)',
                 ylim=(0, 1.05))
-    axes[2].legend(loc='upper left', fontsize=7)
     fig.tight_layout()
     path = out / 'learning_curve.png'
     fig.savefig(path, dpi=100)
