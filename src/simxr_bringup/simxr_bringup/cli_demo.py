@@ -61,8 +61,7 @@ POLICIES = {'imitator': (ImitatorNode, 'imitator'),
 def _render_video(log: EpisodeLog, motion_spec: str, path: Path, max_seconds: float,
                   policy_label: str) -> Path:
     from simxr_sim.core.reference import build_library
-    from simxr_sim.core.render import AvatarRenderer, write_video
-    import cv2
+    from simxr_sim.core.render import AvatarRenderer, side_by_side, write_video
     track = build_library([motion_spec], log.control_rate_hz)[motion_spec]
     renderer = AvatarRenderer(width=400, height=300)
     frames_max = int(max_seconds * log.control_rate_hz)
@@ -73,10 +72,7 @@ def _render_video(log: EpisodeLog, motion_spec: str, path: Path, max_seconds: fl
             ref_frame = track.num_frames and i % track.num_frames
             ref = renderer.render(log.ref_pos[i][0], log.ref_root_quat[i],
                                   track.hinge_pos[ref_frame])
-            for image, label in ((sim, f'simulated ({policy_label})'), (ref, 'reference')):
-                cv2.putText(image, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
-                            (255, 255, 255), 1, cv2.LINE_AA)
-            yield np.concatenate([sim, ref], axis=1)
+            yield side_by_side([(sim, f'simulated ({policy_label})'), (ref, 'reference')])
     try:
         return write_video(frames(), path, log.control_rate_hz)
     finally:

@@ -148,8 +148,7 @@ def plot_per_motion(results: dict[str, EvalResult], path: Path) -> Path:
 def render_side_by_side(traj: Trajectory, library: MotionLibrary, name: str, humanoid,
                         path: Path) -> Path:
     """Video: the simulated humanoid (left) and its reference (right), at the control rate."""
-    import cv2
-    from simxr_sim.core.render import AvatarRenderer, write_video
+    from simxr_sim.core.render import AvatarRenderer, side_by_side, write_video
     track = library[name]
     renderer = AvatarRenderer(humanoid, width=400, height=300)
 
@@ -159,10 +158,7 @@ def render_side_by_side(traj: Trajectory, library: MotionLibrary, name: str, hum
             sim = renderer.render(traj.root_pos[i], traj.root_quat[i], traj.hinges[i])
             ref = renderer.render(track.body_pos[f, 0], track.body_quat[f, 0],
                                   track.hinge_pos[f])
-            for image, label in ((sim, 'simulated (imitator)'), (ref, 'reference')):
-                cv2.putText(image, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
-                            (255, 255, 255), 1, cv2.LINE_AA)
-            yield np.concatenate([sim, ref], axis=1)
+            yield side_by_side([(sim, 'simulated (imitator)'), (ref, 'reference')])
     try:
         return write_video(frames(), path, humanoid.control_rate_hz)
     finally:

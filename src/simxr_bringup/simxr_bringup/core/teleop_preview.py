@@ -131,8 +131,7 @@ class _RobotCamera:
 def run_preview(config: TeleopPreviewConfig, video: Path,
                 progress: Optional[Callable[[int, int], None]] = None) -> TeleopPreviewResult:
     """Run the avatar -> bridge -> robot pipeline and write the side-by-side video."""
-    import cv2
-    from simxr_sim.core.render import AvatarRenderer, write_video
+    from simxr_sim.core.render import AvatarRenderer, side_by_side, write_video
     path = avatar_path(config)
     core = TeleopCore(BridgeConfig(robot=config.robot))
     robot = SimRobot(core.desc)
@@ -168,14 +167,11 @@ def run_preview(config: TeleopPreviewConfig, video: Path,
                 now += dt
             right = camera.render()
             errors = core.stats.key_point_mm
-            for img, label in ((image, f'avatar ({config.avatar})'),
-                               (right, f'{core.desc.name}: key points '
-                                       f'{errors[-1] if errors else float("nan"):.0f} mm')):
-                cv2.putText(img, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
-                            (255, 255, 255), 1, cv2.LINE_AA)
+            error = f'{errors[-1]:.0f} mm' if errors else '-'
             if progress is not None:
                 progress(i + 1, len(path.hinges))
-            yield np.concatenate([image, right], axis=1)
+            yield side_by_side([(image, f'avatar ({config.avatar})'),
+                                (right, f'{core.desc.name}: key points {error}')])
     try:
         out = write_video(frames(), video, path.rate_hz)
     finally:

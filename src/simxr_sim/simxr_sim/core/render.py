@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Iterable, Optional
+from typing import Iterable, Optional, Sequence
 
 import numpy as np
 
@@ -72,3 +72,12 @@ def write_video(frames: Iterable[np.ndarray], path: Path, fps: float,
         if writer is not None:
             writer.release()
     return path
+
+
+def side_by_side(panels: Sequence[tuple[np.ndarray, str]]) -> np.ndarray:
+    """Label each (H, W, 3) image in its top-left corner and join them left to right."""
+    import cv2
+    for image, label in panels:
+        cv2.putText(image, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1,
+                    cv2.LINE_AA)
+    return np.concatenate([image for image, _ in panels], axis=1)
