@@ -95,3 +95,15 @@ def test_same_seed_and_config_give_the_same_first_1000_updates(tmp_path, tiny_co
               for x in r] for r in rows]
     assert strip[0] == strip[1] and len(strip[0]) == 50
     assert len({r['reward/total'] for r in strip[0]}) > 1  # it did learn something
+
+
+def test_device_setting(monkeypatch):
+    from dataclasses import replace
+    from simxr_policy.core.train import resolve_device, TrainConfig
+    with pytest.raises(PolicyConfigError, match='device'):
+        TrainConfig(device='tpu')
+    monkeypatch.setattr(torch.cuda, 'is_available', lambda: False)
+    assert resolve_device('auto') == torch.device('cpu')
+    with pytest.raises(PolicyConfigError, match='no CUDA device'):
+        resolve_device('cuda')
+    assert replace(TrainConfig(), device='auto').device == 'auto'

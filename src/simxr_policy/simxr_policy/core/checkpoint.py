@@ -97,7 +97,7 @@ def optimizer_tensors(optimizer: torch.optim.Optimizer) -> dict[str, torch.Tenso
     out = {}
     for i, state in optimizer.state_dict()['state'].items():
         for key, value in state.items():
-            out[f'optim/{i}/{key}'] = torch.as_tensor(value).clone()
+            out[f'optim/{i}/{key}'] = torch.as_tensor(value).detach().cpu().clone()
     return out
 
 
@@ -119,7 +119,7 @@ def save(path: str | Path, model: torch.nn.Module, meta: dict[str, Any],
          torch_rng: torch.Tensor | None = None) -> Path:
     """Write a checkpoint (see the module docstring); return its path."""
     path = Path(path)
-    tensors = {f'model/{k}': v.detach().clone().contiguous()
+    tensors = {f'model/{k}': v.detach().cpu().clone().contiguous()
                for k, v in model.state_dict().items()}
     if optimizer is not None:
         tensors.update(optimizer_tensors(optimizer))

@@ -113,15 +113,16 @@ def compute_gae(rewards: torch.Tensor, values: torch.Tensor, dones: torch.Tensor
 class RolloutBuffer:
     """Fixed-size storage of one rollout (T steps x N environments)."""
 
-    def __init__(self, steps: int, num_envs: int, obs_size: int, act_size: int) -> None:
-        """Allocate float32 tensors."""
+    def __init__(self, steps: int, num_envs: int, obs_size: int, act_size: int,
+                 device: torch.device | str = 'cpu') -> None:
+        """Allocate float32 tensors on ``device``."""
         self.steps, self.num_envs = steps, num_envs
-        self.obs = torch.zeros(steps, num_envs, obs_size)
-        self.actions = torch.zeros(steps, num_envs, act_size)
-        self.logprobs = torch.zeros(steps, num_envs)
-        self.rewards = torch.zeros(steps, num_envs)
-        self.dones = torch.zeros(steps, num_envs)
-        self.values = torch.zeros(steps, num_envs)
+        self.obs = torch.zeros(steps, num_envs, obs_size, device=device)
+        self.actions = torch.zeros(steps, num_envs, act_size, device=device)
+        self.logprobs = torch.zeros(steps, num_envs, device=device)
+        self.rewards = torch.zeros(steps, num_envs, device=device)
+        self.dones = torch.zeros(steps, num_envs, device=device)
+        self.values = torch.zeros(steps, num_envs, device=device)
 
     def add(self, t: int, obs: torch.Tensor, action: torch.Tensor, logprob: torch.Tensor,
             reward: torch.Tensor, done: torch.Tensor, value: torch.Tensor) -> None:
@@ -146,7 +147,8 @@ def ppo_update(model: ActorCritic, optimizer: torch.optim.Optimizer,
              'clip_frac': 0.0}
     count = 0
     for _ in range(config.epochs):
-        order = torch.randperm(n)
+        # Minibatch order from the CPU generator on every device (one RNG stream to save).
+        order = torch.randperm(n).to(batch['obs'].device)
         for start in range(0, n - size + 1, size):
             idx = order[start:start + size]
             obs, act = batch['obs'][idx], batch['actions'][idx]

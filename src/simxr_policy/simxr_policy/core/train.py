@@ -46,6 +46,7 @@ import yaml
 DEFAULT_MOTIONS = tuple(f'procedural:{k}:10:{s}' for k in
                         ('stand', 'walk', 'turn', 'wave', 'squat', 'step') for s in (0, 1))
 LAST, FINAL = 'last.safetensors', 'final.safetensors'
+DEVICES = ('cpu', 'cuda', 'auto')
 
 
 @dataclass(frozen=True)
@@ -63,6 +64,9 @@ class TrainConfig:
         max_wall_minutes: stop (with a checkpoint) after this wall time; None: no limit.
         checkpoint_every: iterations between checkpoints.
         torch_threads: torch CPU threads of the PPO update (rollouts use one).
+        device: where the networks run: 'cpu', 'cuda' (refused without one) or 'auto'
+            (cuda when present). Physics always runs on the CPU; runs repeat bit for bit
+            (and resume exactly) on the CPU.
         env, ppo, network, sampler: the components' settings.
 
     """
@@ -74,6 +78,7 @@ class TrainConfig:
     max_wall_minutes: float | None = None
     checkpoint_every: int = 25
     torch_threads: int = 1
+    device: str = 'cpu'
     env: EnvConfig = field(default_factory=EnvConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
@@ -84,6 +89,9 @@ class TrainConfig:
         if self.total_iterations < 1 or self.checkpoint_every < 1 or not self.motions:
             raise PolicyConfigError('TrainConfig.total_iterations and checkpoint_every must be '
                                     '>= 1 and motions non-empty')
+        if self.device not in DEVICES:
+            raise PolicyConfigError(f'TrainConfig.device = {self.device!r}: use one of '
+                                    f'{", ".join(DEVICES)}')
 
 
 @dataclass
@@ -110,10 +118,23 @@ def eval_env_config(config: EnvConfig, num_motions: int) -> EnvConfig:
                    max_episode_ticks=None, random_start=False)
 
 
+def resolve_device(name: str) -> torch.device:
+    """Return the torch device of a ``TrainConfig.device`` setting."""
+    if name == 'auto':
+        name = 'cuda' if torch.cuda.is_available() else 'cpu'
+    if name == 'cuda' and not torch.cuda.is_available():
+        raise PolicyConfigError('device cuda was asked for but torch sees no CUDA device (the '
+                                'CPU build of torch has none); use device=cpu or auto')
+    return torch.device(name)
+
+
 def deterministic_policy(model: ActorCritic) -> Callable[[np.ndarray], np.ndarray]:
     """Mean-action policy of ``model`` on numpy observations."""
+    device = next(model.parameters()).device
+
     def act(obs: np.ndarray) -> np.ndarray:
-        return model.act_deterministic(torch.as_tensor(obs, dtype=torch.float32)).numpy()
+        obs_t = torch.as_tensor(obs, dtype=torch.float32, device=device)
+        return model.act_deterministic(obs_t).cpu().numpy()
     return act
 
 
@@ -149,7 +170,8 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     library = load_library(config)
     humanoid_fp, motion_fp = fingerprint(config.env.humanoid), ckpt.motion_fingerprint(library)
     sampler = HardNegativeSampler(library.names, config.sampler)
-    model = ActorCritic(config.env.obs_size, smpl.NUM_DOF, config.network)
+    device = resolve_device(config.device)
+    model = ActorCritic(config.env.obs_size, smpl.NUM_DOF, config.network).to(device)
     optimizer = torch.optim.Adam(model.parameters(), lr=config.ppo.lr, eps=1e-5)
     start_iteration, global_ticks, wall_before, last_eval = 0, 0, 0.0, None
     lr = config.ppo.lr
@@ -187,7 +209,10 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     t_start = time.perf_counter()
     cfg_ppo = config.ppo
     n, steps = config.env.num_envs, cfg_ppo.rollout_steps
-    buffer = RolloutBuffer(steps, n, config.env.obs_size, smpl.NUM_DOF)
+    buffer = RolloutBuffer(steps, n, config.env.obs_size, smpl.NUM_DOF, device)
+
+    def tensor(array: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(array, dtype=torch.float32, device=device)
     env = ImitationEnv(config.env, library, sampler)
     eval_env = ImitationEnv(eval_env_config(config.env, len(library.names)), library,
                             auto_reset=False)
@@ -220,7 +245,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
             returns_run = np.zeros(n)
             lengths_run = np.zeros(n)
             for t in range(steps):
-                obs_t = torch.as_tensor(obs, dtype=torch.float32)
+                obs_t = tensor(obs)
                 model.obs_norm.update(obs_t)
                 obs_n = model.obs_norm(obs_t)
                 with torch.no_grad():
@@ -228,16 +253,14 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
                     action = dist.sample()
                     logprob = dist.log_prob(action).sum(-1)
                     value = model.value(obs_n)
-                result = env.step(action.numpy(), rng)
-                reward = torch.as_tensor(result.reward, dtype=torch.float32)
+                result = env.step(action.cpu().numpy(), rng)
+                reward = tensor(result.reward)
                 if result.truncated.any():  # bootstrap truncated episodes
                     with torch.no_grad():
-                        final_v = model.value(model.obs_norm(
-                            torch.as_tensor(result.final_obs, dtype=torch.float32)))
-                    reward += cfg_ppo.gamma * final_v * torch.as_tensor(result.truncated)
+                        final_v = model.value(model.obs_norm(tensor(result.final_obs)))
+                    reward += cfg_ppo.gamma * final_v * tensor(result.truncated)
                 done = result.terminated | result.truncated
-                buffer.add(t, obs_n, action, logprob, reward,
-                           torch.as_tensor(done, dtype=torch.float32), value)
+                buffer.add(t, obs_n, action, logprob, reward, tensor(done), value)
                 obs = result.obs
                 for k in TERMS:
                     term_sums[k] += float(result.terms[k].mean())
@@ -252,8 +275,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
 
             # 2. Advantages.
             with torch.no_grad():
-                last_value = model.value(model.obs_norm(torch.as_tensor(obs,
-                                                                        dtype=torch.float32)))
+                last_value = model.value(model.obs_norm(tensor(obs)))
             adv, ret = compute_gae(buffer.rewards, buffer.values, buffer.dones, last_value,
                                    cfg_ppo.gamma, cfg_ppo.gae_lambda)
 
@@ -324,9 +346,11 @@ def _resumable(config: dict) -> dict:
     Return the part of a config that must match to resume.
 
     The wall-time limit and the iteration count may change (a longer run changes the LR
-    schedule after the resume point, so only an unchanged config repeats a run exactly).
+    schedule after the resume point, so only an unchanged config repeats a run exactly), and
+    so may the device (a CPU run continued on a GPU is the same run, not bit for bit).
     """
-    return {k: v for k, v in config.items() if k not in ('max_wall_minutes', 'total_iterations')}
+    return {k: v for k, v in config.items()
+            if k not in ('max_wall_minutes', 'total_iterations', 'device')}
 
 
 def _progress_line(row: dict, last_eval: dict | None) -> str:
