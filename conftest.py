@@ -61,11 +61,11 @@ class Spinner:
         return node
 
     def close(self) -> None:
-        """Stop spinning and destroy every node added."""
+        """Stop spinning, wait for the spin thread, then destroy every node added."""
         self.executor.shutdown(timeout_sec=5.0)
+        self._thread.join(timeout=5.0)  # no callback may run on a node being destroyed
         for node in self._nodes:
             node.destroy_node()
-        self._thread.join(timeout=5.0)
 
 
 class NodeProcess:
