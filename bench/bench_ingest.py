@@ -157,6 +157,7 @@ def ros_run(rig, seconds):
         proc.terminate()
         proc.wait(timeout=10)
         executor.shutdown()
+        thread.join(timeout=5.0)  # the spin thread ends before its node is destroyed
         feeder.destroy_node()
         rclpy.shutdown()
 

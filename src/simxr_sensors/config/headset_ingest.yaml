@@ -25,6 +25,7 @@ headset_ingest:
       queue_size: 8                  # open frame sets at most
       deadline_s: 0.1                # wall s a set waits for a late camera / its pose; 0: off
                                      # (use 0 with the bag player's lockstep mode)
+      pose_wait_s: 0.1               # more wall s when only the set's pose is missing
       stamp_horizon_s: 0.1           # give up on a camera once others are this far ahead
       pose_interpolate: true         # interpolate the pose at the camera stamp
       pose_max_gap_s: 0.1            # ... between poses at most this far apart

@@ -104,7 +104,8 @@ def test_stale_pose_gives_no_observation_and_says_why():
     sync = Synchronizer(['a'], SyncConfig(deadline_s=0.05, pose_slop_s=0.02))
     pose(sync, 0)
     assert sync.add_frame(0, T0 + 10 * PERIOD, 'a', 1.0) == []  # waits for a newer pose
-    out = sync.poll(1.05)
+    assert sync.poll(1.05) == []  # deadline_s passed; pose_wait_s (0.1 s) not yet
+    out = sync.poll(1.16)
     assert isinstance(out[0], Dropped) and out[0].reason == 'stale_pose'
     assert 'stale' in out[0].message and sync.stats.drops['stale_pose'] == 1
     empty = Synchronizer(['a'], SyncConfig(deadline_s=0.01))
@@ -150,3 +151,22 @@ def test_slerp_halfway_and_config_errors():
         SyncConfig(queue_size=0)
     with pytest.raises(SensorsError, match='slop_s'):
         SyncConfig(slop_s=-1.0)
+
+
+def test_a_late_pose_is_waited_for_beyond_the_camera_deadline():
+    """Under load the pose callback may run after the images': the set waits pose_wait_s."""
+    sync = Synchronizer(['a'], SyncConfig(deadline_s=0.05, pose_wait_s=0.1))
+    pose(sync, 0)
+    assert sync.add_frame(0, T0 + PERIOD, 'a', 1.0) == []
+    assert sync.poll(1.10) == []               # past the deadline: only the pose is missing
+    out = pose(sync, 1, now=1.12)
+    assert observations(out)[0].stamp_ns == T0 + PERIOD and sync.stats.drops['stale_pose'] == 0
+    strict = Synchronizer(['a'], SyncConfig(deadline_s=0.05, pose_wait_s=0.0))
+    pose(strict, 0)
+    strict.add_frame(0, T0 + PERIOD, 'a', 1.0)
+    assert strict.poll(1.05)[0].reason == 'stale_pose'  # the old behaviour, when asked for
+    # A camera still missing is not a pose wait: the deadline alone applies.
+    late_cam = Synchronizer(['a', 'b'], SyncConfig(deadline_s=0.05, pose_wait_s=0.1))
+    pose(late_cam, 0)
+    late_cam.add_frame(0, T0, 'a', 1.0)
+    assert late_cam.poll(1.05)[0].valid == [True, False]

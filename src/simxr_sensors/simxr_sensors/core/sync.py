@@ -30,8 +30,8 @@ oldest sets are examined in order; a set is *final* when
    ``stamp_horizon_s`` of sensor time later (a dead camera, at any replay speed); and the
    pose at its stamp is known (a pose at or after the stamp has arrived); or
 2. it is *overdue*: it has waited ``deadline_s`` of wall time since it opened (0: never; use
-   0 in lockstep replay so the output does not depend on CPU speed), or more than
-   ``queue_size`` sets are open.
+   0 in lockstep replay so the output does not depend on CPU speed), ``pose_wait_s`` more if
+   only its pose is missing, or more than ``queue_size`` sets are open.
 
 Only sensor time between cameras decides without the wall clock; the pose is never given up
 on by sensor time, because an executor may deliver one topic's messages well behind another's
@@ -71,6 +71,9 @@ class SyncConfig:
         queue_size: most frame sets open at once; the oldest is finalized beyond it.
         deadline_s: wall time a set waits for missing cameras or its pose (s); 0: no wall
             deadline (lockstep replay).
+        pose_wait_s: extra wall time (s) a set whose cameras are all in waits for its pose
+            beyond ``deadline_s``: under CPU load the pose callback can run after the image
+            callbacks of the same instant, and giving up then drops a good frame as stale.
         stamp_horizon_s: a set stops waiting for a missing camera once every camera present in
             it is this far past its stamp (sensor time, s).
         pose_interpolate: interpolate the pose between the poses around the set's stamp.
@@ -85,6 +88,7 @@ class SyncConfig:
     slop_s: float = 0.005
     queue_size: int = 8
     deadline_s: float = 0.1
+    pose_wait_s: float = 0.1
     stamp_horizon_s: float = 0.1
     pose_interpolate: bool = True
     pose_max_gap_s: float = 0.1
@@ -94,8 +98,8 @@ class SyncConfig:
 
     def __post_init__(self) -> None:
         """Check ranges; every message names the field and a valid range."""
-        for name in ('slop_s', 'deadline_s', 'stamp_horizon_s', 'pose_max_gap_s',
-                     'pose_slop_s', 'pose_buffer_s'):
+        for name in ('slop_s', 'deadline_s', 'pose_wait_s', 'stamp_horizon_s',
+                     'pose_max_gap_s', 'pose_slop_s', 'pose_buffer_s'):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise SensorsError(f'sync.{name} = {value!r} must be a number >= 0')
@@ -307,19 +311,23 @@ class Synchronizer:
         present = [self._cam_latest[i] for i in s.frames]
         return min(present) - s.stamp >= self._horizon
 
-    def _overdue(self, s: _Set, now: float) -> bool:
+    def _overdue(self, s: _Set, now: float, waiting_for_pose_only: bool) -> bool:
         cfg = self.config
         if len(self._sets) > cfg.queue_size:
             return True
-        return cfg.deadline_s > 0.0 and now - s.opened >= cfg.deadline_s
+        if cfg.deadline_s <= 0.0:
+            return False
+        wait = cfg.deadline_s + (cfg.pose_wait_s if waiting_for_pose_only else 0.0)
+        return now - s.opened >= wait
 
     def _process(self, now: float) -> list[Output]:
         out: list[Output] = []
         while self._sets:
             s = self._sets[0]
             pose_known = bool(self._pose_stamps) and self._pose_stamps[-1] >= s.stamp
-            ready = pose_known and self._cameras_done(s)
-            if not (ready or self._overdue(s, now)):
+            cameras_done = self._cameras_done(s)
+            ready = pose_known and cameras_done
+            if not (ready or self._overdue(s, now, cameras_done and bool(self._pose_stamps))):
                 break
             self._sets.pop(0)
             self._emitted = s.last_stamp

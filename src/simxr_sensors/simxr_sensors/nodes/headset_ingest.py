@@ -181,6 +181,10 @@ class HeadsetIngestNode(Node):
                                             .frame_id, 0) for p in self.preprocessors]
         qos = QoSProfile(depth=cfg.queue_depth, reliability=ReliabilityPolicy.RELIABLE
                          if cfg.reliable else ReliabilityPolicy.BEST_EFFORT)
+        # The pose first: executors serve ready entities in creation order, and a set cannot
+        # leave before its pose (a starved pose subscription turns good frames stale).
+        self.create_subscription(PoseStamped, cfg.pose_topic, self._guard(self.on_pose), qos,
+                                 callback_group=group())
         self.image_topics, self.info_topics = [], []
         for i, name in enumerate(self.names):
             image_topic = cfg.image_topic.format(rig=self.rig.name, camera=name)
@@ -191,8 +195,6 @@ class HeadsetIngestNode(Node):
                 lambda msg, i=i: self.on_image(i, msg)), qos, callback_group=group())
             self.create_subscription(CameraInfo, info_topic, self._guard(
                 lambda msg, i=i: self.on_camera_info(i, msg)), qos, callback_group=group())
-        self.create_subscription(PoseStamped, cfg.pose_topic, self._guard(self.on_pose), qos,
-                                 callback_group=group())
         if cfg.reset_topic:
             self.create_subscription(Header, cfg.reset_topic, self._guard(self.on_time_jump), 10,
                                      callback_group=group())
