@@ -168,6 +168,11 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     library = load_library(config)
+    val_library = load_library(config, config.val_motions) if config.val_motions else None
+    if val_library is not None and set(val_library.names) & set(library.names):
+        shared = sorted(set(val_library.names) & set(library.names))[:3]
+        raise PolicyConfigError(f'val_motions and motions share motions {shared}; a '
+                                'validation set must be held out')
     humanoid_fp, motion_fp = fingerprint(config.env.humanoid), ckpt.motion_fingerprint(library)
     sampler = HardNegativeSampler(library.names, config.sampler)
     device = resolve_device(config.device)
@@ -217,12 +222,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     eval_env = ImitationEnv(eval_env_config(config.env, len(library.names)), library,
                             auto_reset=False)
     val_env = None
-    if config.val_motions:
-        val_library = load_library(config, config.val_motions)
-        if set(val_library.names) & set(library.names):
-            raise PolicyConfigError('val_motions and motions share motions '
-                                    f'{sorted(set(val_library.names) & set(library.names))[:3]}'
-                                    '; a validation set must be held out')
+    if val_library is not None:
         val_env = ImitationEnv(eval_env_config(config.env, len(val_library.names)),
                                val_library, auto_reset=False)
     iteration = start_iteration
