@@ -14,7 +14,7 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/checkpoints',
          glob('checkpoints/*.safetensors') + glob('checkpoints/*.json') +
-         glob('checkpoints/*.md')),
+         glob('checkpoints/*.md') + glob('checkpoints/*.png')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

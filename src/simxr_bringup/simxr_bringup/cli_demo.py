@@ -1,8 +1,8 @@
 """
 ``simxr demo``: the best end-to-end run the project can do today.
 
-It starts the sim node and a policy node in one process (the shipped motion imitator by
-default, or the PD-only baseline), drives the humanoid in lockstep through ROS topics along a
+It starts the sim node and a policy node in one process (the PD-only baseline by default, or
+the shipped motion imitator), drives the humanoid in lockstep through ROS topics along a
 reference motion (procedural by default, or any project motion file), shows progress, and
 writes a plot and a side-by-side video (simulated avatar | reference) to ``--out``. Falls are
 detected by the sim, which resets the episode onto the reference and carries on.
@@ -144,8 +144,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser('demo', help='drive the avatar end to end and report')
     parser.add_argument('--motion', default='procedural:walk:10',
                         help='project .npz motion or procedural:<kind>[:<s>[:<seed>]]')
-    parser.add_argument('--policy', choices=sorted(POLICIES), default='imitator',
-                        help='the policy node: the shipped imitator or the PD-only baseline')
+    parser.add_argument('--policy', choices=sorted(POLICIES), default='pd_baseline',
+                        help='the policy node: the PD-only baseline, or the shipped imitator '
+                        '(trained on mocap: give it a mocap --motion; it does not transfer to '
+                        'the procedural motions, measured)')
     parser.add_argument('--seconds', type=float, default=10.0, help='simulated seconds')
     parser.add_argument('--out', default='out/demo', help='folder for the plot and video')
     parser.add_argument('--no-video', action='store_true', help='skip the video')
