@@ -40,11 +40,17 @@ def wait_for(predicate: Callable[[], bool], timeout: float = 10.0, period: float
 
 
 class Spinner:
-    """A multi-threaded executor spinning a set of nodes in a background thread."""
+    """
+    One executor spinning a set of nodes in a background thread.
+
+    Single-threaded, as ``rclpy.spin`` runs each node executable: rclpy's multi-threaded
+    executor starved the timers of the teleop graph on this 2-core machine (a 50 Hz bridge ran
+    10 cycles in 4 s), which is not how the nodes run in production.
+    """
 
     def __init__(self, context) -> None:
-        from rclpy.executors import MultiThreadedExecutor
-        self.executor = MultiThreadedExecutor(num_threads=4, context=context)
+        from rclpy.executors import SingleThreadedExecutor
+        self.executor = SingleThreadedExecutor(context=context)
         self._nodes = []
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()

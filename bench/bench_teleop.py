@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 import rclpy
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -109,7 +109,7 @@ def bench_graph(seconds: float) -> None:
     spec = f'procedural:reach:{seconds + 3:g}'
     track = build_library([spec], 30.0)[spec]
     rclpy.init()
-    executor = MultiThreadedExecutor(num_threads=4)
+    executor = SingleThreadedExecutor()
     robot = SimRobotNode(parameter_overrides=[Parameter('initial_pose', value='nominal')])
     bridge = TeleopBridge(parameter_overrides=[Parameter('autostart', value=True),
                                                Parameter('safety.ramp_duration', value=0.5)])
