@@ -12,8 +12,8 @@ processes), the cost of one PPO update of a 64 x 32 rollout, and the implied wal
 million ticks. ``eval`` plays every motion once with the checkpoint's deterministic action
 and with the PD-only baseline (residual 0: the reference pose as PD target) and prints them
 side by side: success rate at 0.5 m, mean time up, E_g-mpjpe, E_mpjpe (head-relative),
-E_vel, E_acc. By default it evaluates the training motions and procedural motions of
-seeds never used in training (a held-out split).
+E_vel, E_acc. By default it evaluates the procedural motions of config/imitator.yaml (seeds
+0-1) and of seeds that run never sees (7-8); ``--motions`` takes any motion specs.
 """
 
 import argparse
@@ -24,11 +24,10 @@ import time
 
 import numpy as np
 from simxr_policy.core.env import ImitationEnv
-from simxr_policy.core.evaluate import evaluate
-from simxr_policy.core.imitator import Imitator
+from simxr_policy.core.imitator import evaluate_imitator, Imitator
 from simxr_policy.core.networks import ActorCritic
 from simxr_policy.core.ppo import compute_gae, ppo_update, PPOConfig, RolloutBuffer
-from simxr_policy.core.train import DEFAULT_MOTIONS, eval_env_config, load_library, TrainConfig
+from simxr_policy.core.train import DEFAULT_MOTIONS, load_library, TrainConfig
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.reference import build_library
 import torch
@@ -95,7 +94,6 @@ def bench_eval(checkpoint: str, motion_sets: dict[str, tuple[str, ...]],
     """Evaluate a checkpoint and the PD-only baseline side by side on each motion set."""
     imitator = Imitator.load(checkpoint)
     env_cfg = imitator.env_config
-    model = imitator.model
     print(f'checkpoint {checkpoint}: iteration {imitator.meta.get("iteration")}, '
           f'{imitator.meta.get("global_ticks", 0):,} training ticks, '
           f'{imitator.meta.get("wall_s", 0) / 60:.1f} min; training aids: '
@@ -104,15 +102,8 @@ def bench_eval(checkpoint: str, motion_sets: dict[str, tuple[str, ...]],
     for label, motions in motion_sets.items():
         library = build_library(motions, env_cfg.humanoid.control_rate_hz,
                                 env_cfg.humanoid.height_scale)
-        cfg = eval_env_config(env_cfg, len(motions))
-        results = {}
-        with ImitationEnv(cfg, library, auto_reset=False) as env:
-            results['imitator'] = evaluate(
-                lambda o: model.act_deterministic(torch.as_tensor(o, dtype=torch.float32))
-                .numpy(), env)
-        base_cfg = replace(cfg, action_mode='residual')
-        with ImitationEnv(base_cfg, library, auto_reset=False) as env:
-            results['PD-only baseline'] = evaluate(lambda o: np.zeros((len(o), 69)), env)
+        results = {'imitator': evaluate_imitator(imitator, library),
+                   'PD-only baseline': evaluate_imitator(imitator, library, pd_baseline=True)}
         print(f'\n{label} ({len(motions)} motions, 0.5 m, no external force)')
         print(f'{"policy":<26} {"Succ":>7} {"up (s)":>8} {"G-MPJPE":>9} {"MPJPE":>8} '
               f'{"Vel":>7} {"Acc":>7}')
@@ -140,14 +131,15 @@ def main() -> None:
     ev = sub.add_parser('eval')
     ev.add_argument('--checkpoint', required=True)
     ev.add_argument('--motions', nargs='*', default=None,
-                    help='motion specs (default: the training set and a held-out set)')
+                    help='motion specs (default: procedural motions of seeds 0-1 and 7-8; for the '
+                    'shipped imitator pass @out/motions/bandai/val.txt)')
     ev.add_argument('--json', default=None, help='also write the results here')
     args = parser.parse_args()
     if args.bench == 'throughput':
         bench_throughput(args.envs, args.ticks, args.repeats)
     else:
         sets = {'given motions': tuple(args.motions)} if args.motions else {
-            'training motions': DEFAULT_MOTIONS, 'held-out procedural seeds': HELD_OUT}
+            'procedural seeds 0-1': DEFAULT_MOTIONS, 'procedural seeds 7-8': HELD_OUT}
         bench_eval(args.checkpoint, sets, args.json)
 
 

@@ -16,17 +16,14 @@ humanoid for the first N motions (or those named with ``--clip``).
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
 import json
 from pathlib import Path
 import sys
 
 import numpy as np
-from simxr_policy.core.env import ImitationEnv
-from simxr_policy.core.evaluate import EvalResult, evaluate, Trajectory
-from simxr_policy.core.imitator import Imitator
+from simxr_policy.core.evaluate import EvalResult, Trajectory
+from simxr_policy.core.imitator import evaluate_imitator, Imitator
 from simxr_policy.core.shipped import shipped_checkpoint
-from simxr_policy.core.train import deterministic_policy, eval_env_config
 from simxr_policy.errors import PolicyError
 from simxr_sim.core.reference import build_library, MotionLibrary
 from simxr_sim.errors import SimError
@@ -84,9 +81,9 @@ def run_imitator(args: argparse.Namespace) -> int:
           f'{meta.get("global_ticks", 0):,} training ticks; training aids: '
           f'{meta.get("training_aids", "?")}; {len(library.names)} motions', flush=True)
     clips = list(args.clip) + [n for n in library.names[:args.video] if n not in args.clip]
-    results = {'imitator': _evaluate(imitator, library, clips, baseline=False)}
+    results = {'imitator': evaluate_imitator(imitator, library, record=clips)}
     if args.baseline:
-        results['PD-only baseline'] = _evaluate(imitator, library, (), baseline=True)
+        results['PD-only baseline'] = evaluate_imitator(imitator, library, pd_baseline=True)
     print(f'\n{len(library.names)} motions, 0.5 m, deterministic, no external force')
     print(HEADER)
     for name, result in results.items():
@@ -103,17 +100,6 @@ def run_imitator(args: argparse.Namespace) -> int:
     print(f'\nwrote {out / "results.json"}, {plot}' +
           ''.join(f', {v}' for v in videos))
     return 0
-
-
-def _evaluate(imitator: Imitator, library: MotionLibrary, clips, baseline: bool) -> EvalResult:
-    config = eval_env_config(imitator.env_config, len(library.names))
-    if baseline:  # residual 0: the reference pose is the PD target
-        config = replace(config, action_mode='residual')
-        policy = (lambda obs: np.zeros((len(obs), 69)))
-    else:
-        policy = deterministic_policy(imitator.model)
-    with ImitationEnv(config, library, auto_reset=False) as env:
-        return evaluate(policy, env, record=clips)
 
 
 def plot_per_motion(results: dict[str, EvalResult], path: Path) -> Path:

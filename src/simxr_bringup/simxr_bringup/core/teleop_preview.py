@@ -84,25 +84,21 @@ class TeleopPreviewResult:
 
 def avatar_path(config: TeleopPreviewConfig, rate_hz: float = 30.0) -> AvatarPath:
     """Simulate (or read) the avatar along the motion for ``config.seconds``."""
+    imitator = None
+    if config.avatar == 'imitator':
+        from simxr_policy.core.imitator import Imitator
+        from simxr_policy.core.shipped import shipped_checkpoint
+        imitator = Imitator.load(config.checkpoint or shipped_checkpoint())
+        rate_hz = imitator.env_config.humanoid.control_rate_hz
     library = build_library([config.motion], rate_hz)
     name = library.names[0]
     track: ReferenceTrack = library[name]
     ticks = min(int(config.seconds * rate_hz), track.num_frames)
-    if config.avatar == 'reference':
+    if imitator is None:
         return AvatarPath(track.body_pos[:ticks, 0], track.body_quat[:ticks, 0],
                           track.hinge_pos[:ticks], rate_hz)
-    from simxr_policy.core.env import ImitationEnv
-    from simxr_policy.core.evaluate import evaluate
-    from simxr_policy.core.imitator import Imitator
-    from simxr_policy.core.shipped import shipped_checkpoint
-    from simxr_policy.core.train import deterministic_policy, eval_env_config
-    imitator = Imitator.load(config.checkpoint or shipped_checkpoint())
-    rate_hz = imitator.env_config.humanoid.control_rate_hz
-    library = build_library([config.motion], rate_hz)
-    with ImitationEnv(eval_env_config(imitator.env_config, 1), library,
-                      auto_reset=False) as env:
-        traj = evaluate(deterministic_policy(imitator.model), env, record=[name]).trajectories[
-            name]
+    from simxr_policy.core.imitator import evaluate_imitator
+    traj = evaluate_imitator(imitator, library, record=[name]).trajectories[name]
     n = min(ticks, len(traj.frames))
     return AvatarPath(traj.root_pos[:n], traj.root_quat[:n], traj.hinges[:n], rate_hz)
 
@@ -140,11 +136,12 @@ def run_preview(config: TeleopPreviewConfig, video: Path,
     avatar = AvatarRenderer(width=config.width, height=config.height)
     body_ids = [avatar.model.body(n).id for n in smpl.BODY_NAMES]
     camera = _RobotCamera(robot, config.width, config.height)
-    velocity_ratio = [0.0]
-    last_sent: list[Optional[np.ndarray]] = [None]
+    velocity_ratio = 0.0
+    last_sent: Optional[np.ndarray] = None
     dt = core.dt
 
     def frames() -> Iterator[np.ndarray]:
+        nonlocal velocity_ratio, last_sent
         now = 0.0
         for i in range(len(path.hinges)):
             image = avatar.render(path.root_pos[i], path.root_quat[i], path.hinges[i])
@@ -156,11 +153,11 @@ def run_preview(config: TeleopPreviewConfig, video: Path,
                 if command.send:
                     robot.command(core.joint_names, [core.point_time], [command.positions],
                                   [command.velocities])
-                    if last_sent[0] is not None:  # the rate the positions actually step at
-                        step = np.abs(command.positions - last_sent[0]) / dt
-                        ratio = float((step / core.limits.velocity).max())
-                        velocity_ratio[0] = max(velocity_ratio[0], ratio)
-                    last_sent[0] = command.positions.copy()
+                    if last_sent is not None:  # the rate the positions actually step at
+                        step = np.abs(command.positions - last_sent) / dt
+                        velocity_ratio = max(velocity_ratio,
+                                             float((step / core.limits.velocity).max()))
+                    last_sent = command.positions.copy()
                 if core.last_result is not None:
                     robot.set_base(core.last_result.base_pos, core.last_result.base_quat)
                 robot.step(dt)
@@ -184,4 +181,4 @@ def run_preview(config: TeleopPreviewConfig, video: Path,
         key_point_mm_p95=float(np.percentile(errors, 95)) if errors.size else float('nan'),
         commands_sent=core.stats.commands_sent,
         interventions=dict(core.safety.counts),
-        max_velocity_ratio=velocity_ratio[0])
+        max_velocity_ratio=velocity_ratio)

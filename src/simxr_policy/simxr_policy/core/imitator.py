@@ -10,20 +10,22 @@ optimizer state, for shipping.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Collection
 
 import numpy as np
 from simxr_policy.core import checkpoint as ckpt, observations as obs_lib
 from simxr_policy.core.config_io import from_dict
-from simxr_policy.core.env import absolute_action_scale, body_frame, EnvConfig
+from simxr_policy.core.env import absolute_action_scale, body_frame, EnvConfig, ImitationEnv
+from simxr_policy.core.evaluate import EvalResult, evaluate
 from simxr_policy.core.networks import ActorCritic, NetworkConfig
 from simxr_policy.errors import CheckpointError, PolicyInputError
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.humanoid.accessors import HumanoidStateArrays
 from simxr_sim.core.humanoid.model import fingerprint, HumanoidConfig
 from simxr_sim.core.motion.rotations import quat_to_mat
-from simxr_sim.core.reference import ReferenceTrack
+from simxr_sim.core.reference import MotionLibrary, ReferenceTrack
 import torch
 
 
@@ -93,14 +95,35 @@ class Imitator:
         return track.hinge_pos[nxt] + self.env_config.residual_scale * action
 
 
+def evaluate_imitator(imitator: Imitator, library: MotionLibrary, record: Collection[str] = (),
+                      pd_baseline: bool = False) -> EvalResult:
+    """
+    Play every motion of ``library`` once (PHC's evaluation rule, see ``core/evaluate.py``).
+
+    With ``pd_baseline`` the action is zero in residual mode: the reference pose is the PD
+    target, the PD-only baseline on the same humanoid and motions.
+    """
+    from simxr_policy.core.train import deterministic_policy, eval_env_config
+    config = eval_env_config(imitator.env_config, len(library.names))
+    if pd_baseline:
+        config = replace(config, action_mode='residual')
+
+        def policy(obs: np.ndarray) -> np.ndarray:
+            return np.zeros((len(obs), smpl.NUM_DOF))
+    else:
+        policy = deterministic_policy(imitator.model)
+    with ImitationEnv(config, library, auto_reset=False) as env:
+        return evaluate(policy, env, record=record)
+
+
 def export_inference(src: str | Path, dst: str | Path, extra_meta: dict | None = None) -> Path:
-    """Write ``src`` without optimizer, RNG and critic tensors (for shipping)."""
+    """Write ``src`` without optimizer, RNG, critic and sampler state (for shipping)."""
     state = ckpt.load(src)
     env_config, net_config = _configs(state.meta)
     model = ActorCritic(env_config.obs_size, smpl.NUM_DOF, net_config)
     model.load_state_dict(state.model_state())
     meta = {k: v for k, v in state.meta.items()
-            if k not in ('numpy_rng', 'tensor_sha256')}
+            if k not in ('numpy_rng', 'sampler', 'tensor_sha256')}
     meta.update(extra_meta or {}, inference_only=True)
     return ckpt.save(dst, _ActorOnly(model), meta)
 
