@@ -23,8 +23,8 @@ def _poses_heard(spinner, wait_for, reliable_pose: bool, publisher_reliable: boo
         msg.header.stamp.sec = i + 1
         msg.pose.position.z = 1.6
         pub.publish(msg)
-    wait_for(lambda: len(node.recorder._headset_queue) == 3, message='three poses queued')
-    return len(node.recorder._headset_queue)
+    wait_for(lambda: node.recorder.headset_waiting == 3, message='three poses queued')
+    return node.recorder.headset_waiting
 
 
 def test_a_best_effort_headset_driver_is_heard_with_reliable_pose_off(spinner, wait_for):

@@ -145,3 +145,12 @@ def test_realtime_commands_carry_their_frame_stamp_and_the_sim_counts_them(
         wait_for(lambda c=count: got['sim'].command_inputs == c, timeout=20.0,
                  message=f'the sim applied a command from frame {frame}')
     assert got['sim'].command_latency.summary()['applied'][2] == 2
+
+
+def test_a_full_lockstep_window_fits_the_gate_and_the_replay_qos():
+    """Frames sent ahead wait in the gate and, before discovery, in the writer's history."""
+    from simxr_policy.core.student.gate import GateConfig
+    from simxr_policy.core.student.node_config import MAX_LOCKSTEP_WINDOW
+    from simxr_ros.qos import OBSERVATION_DEPTH
+    assert MAX_LOCKSTEP_WINDOW + 2 <= GateConfig().max_queued <= OBSERVATION_DEPTH
+    assert observation_qos(replay=True).depth == OBSERVATION_DEPTH

@@ -55,6 +55,11 @@ class EpisodeRecorder:
         for s, p in pending:
             self._headset_by_frame[int(frame)] = p
 
+    @property
+    def headset_waiting(self) -> int:
+        """Headset positions received that no reference frame has claimed yet."""
+        return len(self._headset_queue)
+
     def add_headset(self, stamp_ns: int, pos: np.ndarray) -> None:
         """Add a headset position (3,) stamped ``stamp_ns``."""
         pos = np.asarray(pos, dtype=np.float64)

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from simxr_policy.core.student.gate import TRIGGERS
+from simxr_policy.core.student.gate import GateConfig, TRIGGERS
 from simxr_policy.errors import PolicyConfigError
 
 BACKENDS = ('torch', 'onnx')
-#: Most frames a lockstep player may send ahead: the gate keeps 8 waiting (GateConfig).
-MAX_LOCKSTEP_WINDOW = 6
+#: Most frames a lockstep player may send ahead: what the gate keeps waiting, less the
+#: starting frame and the one being answered, so a full window never drops a frame. (The
+#: replay's observation QoS, ``simxr_ros.qos.OBSERVATION_DEPTH``, holds at least as many;
+#: tested.)
+MAX_LOCKSTEP_WINDOW = GateConfig().max_queued - 2
 
 
 @dataclass(frozen=True)
