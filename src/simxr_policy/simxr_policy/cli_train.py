@@ -1,8 +1,9 @@
 """
-``simxr train imitator``: PPO training of the motion imitator (teacher).
+``simxr train imitator``: training of the motion imitator (teacher), PPO or SuperTrack.
 
     simxr train imitator --config src/simxr_policy/config/imitator.yaml
         --out out/train/imitator --set env.num_envs=64 --set ppo.lr=2e-4 [--resume]
+        [--algo ppo|supertrack]
     simxr train export out/train/imitator/last.safetensors -o shipped.safetensors --meta m.json
 
 The config file holds the fields of ``TrainConfig`` (``core/train.py``); ``--set key=value``
@@ -23,7 +24,7 @@ from simxr_policy.cli_student import add_train_student
 from simxr_policy.core.config_io import apply_overrides, from_dict, load_yaml
 from simxr_policy.core.imitator import export_inference
 from simxr_policy.core.student.checkpoint import export_student, is_student_checkpoint
-from simxr_policy.core.train import LAST, train, TrainConfig
+from simxr_policy.core.train import ALGOS, LAST, train, TrainConfig
 from simxr_policy.core.train_log import plot_learning_curve
 from simxr_policy.errors import PolicyError
 from simxr_policy.graceful_stop import GracefulStop
@@ -34,12 +35,16 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add the ``train`` command (sub-command ``imitator``) to ``subparsers``."""
     parser = subparsers.add_parser('train', help='train policies (the motion imitator)')
     sub = parser.add_subparsers(dest='train_command', required=True)
-    imitator = sub.add_parser('imitator', help='PPO training of the motion imitator')
+    imitator = sub.add_parser('imitator', help='train the motion imitator (PPO or SuperTrack)')
     imitator.add_argument('--config', default=None,
                           help='YAML file of TrainConfig fields (default: built-in defaults)')
     imitator.add_argument('--set', dest='overrides', action='append', default=[],
                           metavar='KEY=VALUE', help='override a config field, e.g. '
                           'env.num_envs=32 (repeatable)')
+    imitator.add_argument('--algo', choices=ALGOS, default=None,
+                          help="the method (TrainConfig.algo; default: the config's, ppo): "
+                          'ppo, or supertrack (a learned world model, the policy optimized '
+                          'through it)')
     imitator.add_argument('--out', default='out/train/imitator',
                           help='run folder: checkpoints, logs, learning curve')
     imitator.add_argument('--resume', action='store_true',
@@ -97,7 +102,8 @@ def run_export(args: argparse.Namespace) -> int:
 def run_imitator(args: argparse.Namespace) -> int:
     """Train; return 0 on success, 2 on bad settings or data."""
     try:
-        config = build_config(args.config, args.overrides)
+        algo = [f'algo={args.algo}'] if args.algo else []
+        config = build_config(args.config, args.overrides + algo)
         if args.print_config:
             from simxr_policy.core.config_io import to_dict
             print(json.dumps(to_dict(config), indent=2))

@@ -168,6 +168,9 @@ class StepOutput:
         final_obs: observations before the reset, for truncated environments (else zeros).
         distance: largest body distance from the reference after the tick (m).
         motion: motion index the tick was taken on.
+        episode_ticks, episode_return: ticks and summed reward of each environment's
+            episode up to this tick, before any reset (the figures of a finished episode,
+            whatever rollout or iteration it started in).
 
     """
 
@@ -179,6 +182,8 @@ class StepOutput:
     final_obs: np.ndarray
     distance: np.ndarray
     motion: np.ndarray
+    episode_ticks: np.ndarray
+    episode_return: np.ndarray
 
 
 def body_frame(state: HumanoidStateArrays) -> obs_lib.BodyFrame:
@@ -208,6 +213,7 @@ class ImitationEnv:
         self.motion = np.zeros(n, dtype=np.int64)
         self.frame = np.zeros(n, dtype=np.int64)
         self.ticks = np.zeros(n, dtype=np.int64)
+        self.returns = np.zeros(n)  # summed reward of each running episode
         self._abs_scale = absolute_action_scale()
         self._bodies = config.tracked_indices
         #: termination distance (m) of the next ticks: a trainer's curriculum may change it
@@ -240,9 +246,11 @@ class ImitationEnv:
         return obs_lib.BodyFrame(pos=t.pos[rows], rot=t.rot[rows], lin_vel=t.lin_vel[rows],
                                  ang_vel=t.ang_vel[rows])
 
-    def reference_hinges(self, frames: np.ndarray) -> np.ndarray:
+    def reference_hinges(self, frames: np.ndarray, motion: np.ndarray | None = None
+                         ) -> np.ndarray:
         """Return the reference hinge angles (N, 69) at ``frames`` (clamped)."""
-        return self._table.hinge[self._table.rows(self.motion, frames)]
+        rows = self._table.rows(self.motion if motion is None else motion, frames)
+        return self._table.hinge[rows]
 
     # --- episodes -------------------------------------------------------------------------
     def reset(self, env_ids: np.ndarray, motion: np.ndarray, frames: np.ndarray) -> None:
@@ -254,6 +262,7 @@ class ImitationEnv:
         frames = np.asarray(frames, dtype=np.int64)
         self.physics.reset(env_ids, **self._table.reset_arrays(motion, frames))
         self.motion[env_ids], self.frame[env_ids], self.ticks[env_ids] = motion, frames, 0
+        self.returns[env_ids] = 0.0
 
     def sample_starts(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Draw ``n`` (motion, start frame) pairs from the sampler."""
@@ -314,12 +323,16 @@ class ImitationEnv:
         obs = self.observe()
         final_obs = np.where(trunc[:, None], obs, 0.0)
         motion = self.motion.copy()
+        reward = reward_lib.total_reward(terms)
+        self.returns += reward
+        episode_ticks, episode_return = self.ticks.copy(), self.returns.copy()
         done = np.flatnonzero(failed | trunc)
         if self.auto_reset and len(done):
             m, f = self.sample_starts(rng, len(done))
             self.reset(done, m, f)
             self.state = self.physics.read_state()
             obs[done] = self.observe(done)
-        return StepOutput(obs=obs, reward=reward_lib.total_reward(terms), terms=terms,
-                          terminated=failed, truncated=trunc, final_obs=final_obs,
-                          distance=distance, motion=motion)
+        return StepOutput(obs=obs, reward=reward, terms=terms, terminated=failed,
+                          truncated=trunc, final_obs=final_obs, distance=distance,
+                          motion=motion, episode_ticks=episode_ticks,
+                          episode_return=episode_return)

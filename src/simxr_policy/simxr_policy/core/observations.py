@@ -2,7 +2,9 @@
 PHC-style observations of the motion imitator: proprioception and the imitation goal.
 
 Every function here is pure and batched over a leading ``(N,)`` axis of environments; all
-quantities are float64 numpy arrays in SI units (m, m/s, rad/s), world frame Z up on input.
+quantities are in SI units (m, m/s, rad/s), world frame Z up on input. They take float64
+numpy arrays (the environments) or torch tensors (a world model's differentiable rollout,
+``core/world_model.py``): the same code, one layout.
 
 *Heading frame*: the world frame rotated about Z by the yaw of the pelvis (the direction of
 the pelvis' x axis projected on the floor). Expressing everything in it makes the
@@ -23,6 +25,9 @@ column-major, i.e. ``(R[:, 0], R[:, 1])``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 
@@ -51,6 +56,23 @@ class BodyFrame:
     ang_vel: np.ndarray
 
 
+def _xp(a: Any) -> ModuleType:
+    """Return the array module of ``a``: numpy, or torch for a tensor (imported then)."""
+    if isinstance(a, np.ndarray):
+        return np
+    import torch
+    return torch
+
+
+def _new(like: Any, shape: tuple[int, ...], zeros: bool = False) -> Any:
+    """Return a new (uninitialized or zero) array like ``like`` (kind, dtype, device)."""
+    if isinstance(like, np.ndarray):
+        return (np.zeros if zeros else np.empty)(shape)
+    import torch
+    make = torch.zeros if zeros else torch.empty
+    return make(shape, dtype=like.dtype, device=like.device)
+
+
 def goal_size(num_tracked: int) -> int:
     """Size of the goal part for ``num_tracked`` bodies."""
     return GOAL_SIZE_PER_BODY * num_tracked
@@ -63,14 +85,15 @@ def observation_size(num_tracked: int = smpl.NUM_BODIES) -> int:
 
 def heading_yaw(root_rot: np.ndarray) -> np.ndarray:
     """Yaw (N,) in rad of the root's x axis projected on the floor, from (N, 3, 3)."""
-    return np.arctan2(root_rot[..., 1, 0], root_rot[..., 0, 0])
+    return _xp(root_rot).arctan2(root_rot[..., 1, 0], root_rot[..., 0, 0])
 
 
 def heading_inverse(root_rot: np.ndarray) -> np.ndarray:
     """Rotation matrices (N, 3, 3) taking world vectors into the heading frame."""
     yaw = heading_yaw(root_rot)
-    c, s = np.cos(yaw), np.sin(yaw)
-    out = np.zeros(yaw.shape + (3, 3))
+    xp = _xp(yaw)
+    c, s = xp.cos(yaw), xp.sin(yaw)
+    out = _new(yaw, tuple(yaw.shape) + (3, 3), zeros=True)
     out[..., 0, 0], out[..., 0, 1] = c, s
     out[..., 1, 0], out[..., 1, 1] = -s, c
     out[..., 2, 2] = 1.0
@@ -79,7 +102,9 @@ def heading_inverse(root_rot: np.ndarray) -> np.ndarray:
 
 def rot6d(rot: np.ndarray) -> np.ndarray:
     """6-D representation (..., 6) of rotation matrices (..., 3, 3): the first two columns."""
-    return np.concatenate([rot[..., :, 0], rot[..., :, 1]], axis=-1)
+    xp = _xp(rot)
+    join = np.concatenate if xp is np else xp.cat
+    return join([rot[..., :, 0], rot[..., :, 1]], -1)
 
 
 # Every vector of an observation is turned into the heading frame in one batched product
@@ -89,12 +114,14 @@ def rot6d(rot: np.ndarray) -> np.ndarray:
 def _heading_cos_sin(root_rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return the cosine and sine (N, 1) of the heading yaw of root rotations (N, 3, 3)."""
     yaw = heading_yaw(root_rot)[:, None]
-    return np.cos(yaw), np.sin(yaw)
+    xp = _xp(yaw)
+    return xp.cos(yaw), xp.sin(yaw)
 
 
 def _yaw(c: np.ndarray, s: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Heading-frame vectors (N, K, 3) of world vectors ``v``; ``c``, ``s`` are (N, 1)."""
-    h_t = np.zeros((len(c), 3, 3))  # the transpose of heading_inverse, row vectors on the left
+    # the transpose of heading_inverse, row vectors on the left
+    h_t = _new(c, (len(c), 3, 3), zeros=True)
     h_t[:, 0, 0], h_t[:, 0, 1] = c[:, 0], -s[:, 0]
     h_t[:, 1, 0], h_t[:, 1, 1] = s[:, 0], c[:, 0]
     h_t[:, 2, 2] = 1.0
@@ -108,7 +135,7 @@ def _mat_vec(m: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def _columns(rot: np.ndarray) -> np.ndarray:
     """Return the first two columns (N, 2 B, 3) of rotations (N, B, 3, 3), body by body."""
-    return np.swapaxes(rot[..., :, :2], -1, -2).reshape(rot.shape[0], -1, 3)
+    return _xp(rot).swapaxes(rot[..., :, :2], -1, -2).reshape(rot.shape[0], -1, 3)
 
 
 _PROPRIO_VECTORS = (PROPRIO_SIZE - 1) // 3
@@ -138,7 +165,7 @@ def _goal_vectors(sim: BodyFrame, ref: BodyFrame, bodies: np.ndarray | None,
     out[:, :, 3] = rv - sv
     out[:, :, 4] = rw - sw
     out[:, :, 5] = rp - sim.pos[:, :1]
-    out[:, :, 6:] = np.swapaxes(rr[..., :, :2], -1, -2)
+    out[:, :, 6:] = _xp(rr).swapaxes(rr[..., :, :2], -1, -2)
 
 
 def _num_tracked(bodies: np.ndarray | None) -> int:
@@ -171,11 +198,11 @@ def observation(sim: BodyFrame, ref: BodyFrame | None,
     """
     c, s = _heading_cos_sin(sim.rot[:, 0])
     n, k = sim.pos.shape[0], _PROPRIO_VECTORS
-    vectors = np.empty((n, k + (0 if ref is None else 8 * _num_tracked(bodies)), 3))
+    vectors = _new(sim.pos, (n, k + (0 if ref is None else 8 * _num_tracked(bodies)), 3))
     _proprio_vectors(sim, vectors[:, :k])
     if ref is not None:
         _goal_vectors(sim, ref, bodies, c, s, vectors[:, k:].reshape(n, -1, 8, 3))
-    out = np.empty((n, 1 + 3 * vectors.shape[1]))
+    out = _new(sim.pos, (n, 1 + 3 * vectors.shape[1]))
     out[:, 0] = sim.pos[:, 0, 2]
     out[:, 1:] = _yaw(c, s, vectors).reshape(n, -1)
     return out

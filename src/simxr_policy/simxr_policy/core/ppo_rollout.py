@@ -28,7 +28,8 @@ class RolloutStats:
     Fields:
         obs: the observations after its last tick (the next rollout starts there).
         term_means: each reward term's mean per tick.
-        episode_returns, episode_lengths: of the episodes that ended in it (ticks).
+        episode_returns, episode_lengths: of the episodes that ended in it (ticks), counted
+            from their start, which may lie in an earlier rollout.
         falls: terminated (failed) episodes.
         ticks: environment ticks (num_envs x steps).
         wall_s: its wall time (physics and inference).
@@ -55,7 +56,6 @@ def collect_rollout(model: ActorCritic, env: ImitationEnv, buffer: RolloutBuffer
         return torch.as_tensor(array, dtype=torch.float32, device=device)
 
     term_sums = dict.fromkeys(TERMS, 0.0)
-    returns_run, lengths_run = np.zeros(n), np.zeros(n)
     finished_ret: list[float] = []
     finished_len: list[float] = []
     falls = 0
@@ -79,12 +79,9 @@ def collect_rollout(model: ActorCritic, env: ImitationEnv, buffer: RolloutBuffer
         obs = result.obs
         for k in TERMS:
             term_sums[k] += float(result.terms[k].mean())
-        returns_run += result.reward
-        lengths_run += 1
-        finished_ret += returns_run[done].tolist()
-        finished_len += lengths_run[done].tolist()
+        finished_ret += result.episode_return[done].tolist()
+        finished_len += result.episode_ticks[done].tolist()
         falls += int(result.terminated.sum())
-        returns_run[done], lengths_run[done] = 0.0, 0.0
     return RolloutStats(obs=obs, term_means={k: v / steps for k, v in term_sums.items()},
                         episode_returns=finished_ret, episode_lengths=finished_len,
                         falls=falls, ticks=n * steps, wall_s=time.perf_counter() - t_start)

@@ -35,6 +35,7 @@ from simxr_policy.core.ppo import (adapt_learning_rate, compute_gae, learning_ra
                                    PPOConfig, RolloutBuffer)
 from simxr_policy.core.ppo_rollout import collect_rollout, RolloutStats
 from simxr_policy.core.sampler import HardNegativeSampler, SamplerConfig
+from simxr_policy.core.supertrack import SuperTrackConfig
 from simxr_policy.core.termination import EVAL_DISTANCE
 from simxr_policy.core.train_log import progress_line, ScalarLog
 from simxr_policy.errors import PolicyConfigError
@@ -48,6 +49,7 @@ DEFAULT_MOTIONS = tuple(f'procedural:{k}:10:{s}' for k in
                         ('stand', 'walk', 'turn', 'wave', 'squat', 'step') for s in (0, 1))
 LAST, FINAL = 'last.safetensors', 'final.safetensors'
 DEVICES = ('cpu', 'cuda', 'auto')
+ALGOS = ('ppo', 'supertrack')
 
 
 @dataclass(frozen=True)
@@ -81,7 +83,10 @@ class TrainConfig:
             advantages of an untrained critic undoes a trained actor (measured: KL 1.5 and
             85% clipped at the first update of stage 2 without it). Ignored without
             ``init_from`` and on resume past them.
-        env, ppo, network, sampler: the components' settings.
+        algo: 'ppo' (this module's loop) or 'supertrack' (a learned world model and the
+            policy optimized through it, ``core/train_supertrack.py``).
+        env, ppo, network, sampler, supertrack: the components' settings (``ppo`` is read
+            by PPO only, ``supertrack`` by SuperTrack only).
 
     """
 
@@ -97,10 +102,12 @@ class TrainConfig:
     max_distance_start: float | None = None
     curriculum_iterations: int = 1000
     critic_warmup_iterations: int = 0
+    algo: str = 'ppo'
     env: EnvConfig = field(default_factory=EnvConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     sampler: SamplerConfig = field(default_factory=SamplerConfig)
+    supertrack: SuperTrackConfig = field(default_factory=SuperTrackConfig)
 
     def __post_init__(self) -> None:
         """Check counts."""
@@ -111,6 +118,9 @@ class TrainConfig:
                 self.max_distance_start > 0.0 and self.curriculum_iterations >= 1):
             raise PolicyConfigError('TrainConfig.max_distance_start must be > 0 (m) and '
                                     'curriculum_iterations >= 1')
+        if self.algo not in ALGOS:
+            raise PolicyConfigError(f'TrainConfig.algo = {self.algo!r}: use one of '
+                                    f'{", ".join(ALGOS)}')
         if self.device not in DEVICES:
             raise PolicyConfigError(f'TrainConfig.device = {self.device!r}: use one of '
                                     f'{", ".join(DEVICES)}')
@@ -331,7 +341,11 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
     ``stop_at``: stop after the checkpoint that ends iteration ``stop_at`` (as if killed
     there; for tests of resuming). ``stop_requested``: asked after each iteration; True
     checkpoints that iteration and stops (a Ctrl-C loses no finished iteration).
+    ``config.algo = 'supertrack'`` runs ``train_supertrack`` with the same arguments.
     """
+    if config.algo == 'supertrack':
+        from simxr_policy.core.train_supertrack import train_supertrack
+        return train_supertrack(config, out_dir, resume, progress, stop_at, stop_requested)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     library = load_library(config)

@@ -304,3 +304,26 @@ def _unit(v: np.ndarray) -> np.ndarray:
     v = np.asarray(v, dtype=np.float64)
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return v / np.maximum(n, _EPS)
+
+
+def axis_angle_to_mat_torch(v: 'torch.Tensor') -> 'torch.Tensor':  # noqa: F821
+    """
+    Rodrigues for torch tensors: rotation vectors (..., 3) to matrices (..., 3, 3).
+
+    Differentiable everywhere, zero included (the Taylor series below 1e-4 rad): the world
+    model of ``simxr_policy`` integrates angular velocities with it inside a rollout that is
+    back-propagated. Tensor methods only, so this module needs no torch import.
+    """
+    theta2 = (v * v).sum(-1, keepdim=True)[..., None]  # (..., 1, 1)
+    small = theta2 < 1e-8
+    safe2 = theta2.clamp_min(1e-8)
+    theta = safe2.sqrt()
+    a = (theta.sin() / theta).where(~small, 1.0 - theta2 / 6.0)
+    b = ((1.0 - theta.cos()) / safe2).where(~small, 0.5 - theta2 / 24.0)
+    k = v.new_zeros(v.shape + (3,))
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    k[..., 0, 1], k[..., 0, 2], k[..., 1, 2] = -z, y, -x
+    k[..., 1, 0], k[..., 2, 0], k[..., 2, 1] = z, -y, x
+    eye = v.new_zeros(v.shape + (3,))
+    eye[..., 0, 0] = eye[..., 1, 1] = eye[..., 2, 2] = 1.0
+    return eye + a * k + b * (k @ k)
