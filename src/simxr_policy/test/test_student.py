@@ -186,6 +186,25 @@ def test_distill_checkpoints_the_iteration_a_requested_stop_ends(dataset, tmp_pa
     assert run.iteration == 2 and load_student(run.checkpoint).meta['iteration'] == 2
 
 
+def test_distill_warm_starts_from_a_student_and_refuses_another_network(dataset, tmp_path):
+    first = distill(_config(dataset, total_iterations=1), tmp_path / 'a', progress=lambda s: None)
+    lines = []
+    warm = _config(dataset, total_iterations=1, init_from=str(first.checkpoint),
+                   finetune_encoder=True, updates_per_iteration=0)
+    second = distill(warm, tmp_path / 'b', progress=lines.append)
+    assert any('warm start' in x for x in lines) and not (tmp_path / 'b' / 'pretrain_losses.txt'
+                                                          ).exists()
+    # no update: the weights are the source's (the state statistics take in new samples)
+    a, b = load_student(first.checkpoint), load_student(second.checkpoint)
+    for (k, x), (_, y) in zip(a.net.state_dict().items(), b.net.state_dict().items()):
+        if not k.startswith('state_norm.'):
+            torch.testing.assert_close(x, y, rtol=0, atol=0, msg=k)
+    other = _config(dataset, init_from=str(first.checkpoint), network=StudentNetConfig(
+        name='light', num_views=2, view_height=30, view_width=40, hidden=(32,)))
+    with pytest.raises(PolicyConfigError, match='another network'):
+        distill(other, tmp_path / 'c', progress=lambda s: None)
+
+
 def test_the_best_evaluation_is_more_success_then_less_error():
     best = {'success_rate': 0.5, 'g_mpjpe_mm': 80.0}
     assert is_better({'success_rate': 0.6, 'g_mpjpe_mm': 120.0}, best)

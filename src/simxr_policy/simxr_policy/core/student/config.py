@@ -23,6 +23,9 @@ class DistillConfig:
         val_datasets: dataset folders whose ``val`` split is evaluated (never trained on).
         max_sequences: read at most this many training sequences (0: all).
         teacher: the imitator checkpoint ('' : the shipped one).
+        init_from: warm start: the network weights of this student checkpoint (a path or a
+            shipped student's name), instead of pre-training the encoder; its network must
+            equal ``network``. '': none (a resumed run ignores it).
         network: the student network.
         pretrain: encoder pre-training on key points; with ``steps`` > 0 and
             ``finetune_encoder`` false, distillation trains on cached encoder features.
@@ -55,6 +58,7 @@ class DistillConfig:
     val_datasets: tuple[str, ...] = ()
     max_sequences: int = 0
     teacher: str = ''
+    init_from: str = ''
     network: StudentNetConfig = field(default_factory=StudentNetConfig)
     pretrain: PretrainConfig = field(default_factory=PretrainConfig)
     finetune_encoder: bool = False

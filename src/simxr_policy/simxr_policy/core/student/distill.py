@@ -57,7 +57,8 @@ from simxr_policy.core.student.data import (dataset_rig, FrameStore, HeadsetSequ
 from simxr_policy.core.student.evaluate import evaluate_sequences
 from simxr_policy.core.student.inputs import drop_views
 from simxr_policy.core.student.networks import STATE_SIZE, StudentNet
-from simxr_policy.core.student.policy import HeadsetMount, StudentPolicy
+from simxr_policy.core.student.policy import (HeadsetMount, load_student, shipped_student,
+                                              SHIPPED_STUDENTS, StudentPolicy)
 from simxr_policy.core.student.rollout import HeadsetEnv
 from simxr_policy.core.train_log import ScalarLog
 from simxr_policy.errors import PolicyConfigError
@@ -220,6 +221,17 @@ def _evaluate(policy: StudentPolicy, sequences: list[HeadsetSequence], store: Fr
     return aggregate(results).summary(), failed(results)
 
 
+def _warm_start(net: StudentNet, config: DistillConfig) -> None:
+    """Load the weights of ``config.init_from`` into ``net``; refuse another network's."""
+    path = config.init_from
+    source = load_student(shipped_student(path) if path in SHIPPED_STUDENTS else path)
+    if source.net.config != config.network:
+        raise PolicyConfigError(f'init_from {path} is a {source.net.config.name} student of '
+                                f'another network ({source.net.config}); set network to its '
+                                'settings or drop init_from')
+    net.load_state_dict(source.net.state_dict())
+
+
 def distill(config: DistillConfig, out_dir: str | Path, resume: bool = False,
             progress: Callable[[str], None] = print, stop_at: int | None = None,
             source: Callable[[RunContext], RolloutSource] = in_process,
@@ -255,6 +267,9 @@ def distill(config: DistillConfig, out_dir: str | Path, resume: bool = False,
         last_eval = state.meta['metrics'].get('eval')
         best = state.meta['metrics'].get('best')
         progress(f'resumed {out / LAST} at iteration {start}')
+    elif config.init_from:
+        _warm_start(net, config)
+        progress(f'warm start from {config.init_from} (no encoder pre-training)')
     elif config.network.uses_views and config.pretrain.steps:
         targets = pre.keypoint_targets(data.train)
         losses = pre.pretrain_encoder(net, data.train_store, targets, config.pretrain, rng,
