@@ -17,15 +17,12 @@ Usage: python bench/bench_imitator_algos.py [--minutes 25] [--train-clips 128]
 """
 
 import argparse
-import json
+from dataclasses import replace
 from pathlib import Path
-import subprocess
 import sys
 import time
 
-import matplotlib
-matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
+from side_by_side import compare, run_together
 
 ALGOS = ('ppo', 'supertrack')
 #: iterations between evaluations: about the same wall time for both (a SuperTrack
@@ -39,65 +36,64 @@ def motion_subset(listing: Path, count: int, out: Path) -> Path:
              if x.strip() and not x.startswith('#')]
     step = max(len(names) / count, 1.0)
     picked = [names[int(i * step)] for i in range(min(count, len(names)))]
-    base = listing.parent
     path = out / 'train_subset.txt'
-    path.write_text(''.join(f'{(base / n).resolve()}\n' for n in picked))
+    path.write_text(''.join(f'{(listing.parent / n).resolve()}\n' for n in picked))
     return path
 
 
-def launch(algo: str, args: argparse.Namespace, train_list: Path) -> subprocess.Popen:
-    """Start one training run in the background; its console goes to OUT/ALGO.log."""
-    run_dir = args.out / algo
+def command(algo: str, args: argparse.Namespace, train_list: Path) -> list[str]:
+    """Return the ``simxr train imitator`` command line of one run."""
     sets = [f'motions=["@{train_list}"]', f'val_motions=["@{args.val}"]',
             f'max_wall_minutes={args.minutes}', f'init_from={args.init}',
             f'sampler.eval_every={EVAL_EVERY[algo]}', 'env.num_workers=1', 'torch_threads=1',
             'checkpoint_every=1000000']
     cmd = ['simxr', 'train', 'imitator', '--config', str(args.config), '--algo', algo,
-           '--out', str(run_dir)]
+           '--out', str(args.out / algo)]
     for s in sets:
         cmd += ['--set', s]
-    log = (args.out / f'{algo}.log').open('w')
-    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+    return cmd
 
 
-def read_jsonl(path: Path) -> list[dict]:
-    """Rows of a JSONL log (none if it is missing)."""
-    if not path.is_file():
-        return []
-    return [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+def world_model_drift(run_dir: Path, val: Path, ticks: int = 64) -> None:
+    """
+    Print how far the SuperTrack run's world model drifts from the simulator, open loop.
 
-
-def report(out: Path) -> None:
-    """Print the evaluations of both runs and plot them against wall time."""
-    fig, (ax_s, ax_e) = plt.subplots(1, 2, figsize=(12, 4.5))
-    print(f'{"algo":>10} {"wall min":>8} {"ticks":>10} {"train succ":>10} {"val succ":>8} '
-          f'{"val g-mpjpe":>11} {"val up %":>8}')
-    for algo, color in zip(ALGOS, ('tab:blue', 'tab:red')):
-        evals = read_jsonl(out / algo / 'evals.jsonl')
-        for e in evals:
-            v = e.get('val', {})
-            print(f'{algo:>10} {e["wall_s"] / 60:8.1f} {e["ticks"]:10,} '
-                  f'{e["success_rate"]:10.3f} {v.get("success_rate", float("nan")):8.3f} '
-                  f'{v.get("g_mpjpe_mm", float("nan")):11.1f} '
-                  f'{100 * v.get("time_up_fraction", float("nan")):8.1f}')
-        if not evals:
+    Real windows are collected on the held-out motions with the run's last policy (with its
+    noise, as in training); the model is unrolled on their PD targets from their first state.
+    """
+    import numpy as np
+    from simxr_policy.core import checkpoint as ckpt
+    from simxr_policy.core.config_io import from_dict
+    from simxr_policy.core.env import ImitationEnv
+    from simxr_policy.core.networks import ActorCritic
+    from simxr_policy.core.supertrack import collect, Replay
+    from simxr_policy.core.train import load_library, TrainConfig
+    from simxr_policy.core.train_supertrack import WORLD_MODEL
+    from simxr_policy.core.world_model import open_loop_error, WorldModel
+    import torch
+    last = ckpt.load(run_dir / 'last.safetensors')
+    config = from_dict(TrainConfig, last.meta['config'])
+    model = ActorCritic(config.env.obs_size, 69, config.network)
+    model.load_state_dict(last.model_state())
+    world = WorldModel(config.supertrack.world_model, 1.0 / config.env.humanoid.control_rate_hz)
+    world.load_state_dict(ckpt.load(run_dir / WORLD_MODEL).model_state())
+    library = load_library(config, (f'@{val}',))
+    rng = np.random.default_rng(0)
+    with ImitationEnv(replace(config.env, num_envs=32, num_workers=1), library) as env:
+        env.reset_all(rng)
+        replay = Replay(ticks, 32)
+        collect(model, env, replay, np.zeros(32, np.int64), rng, ticks)
+    lengths = (1, 2, 4, 8, 16, 32)
+    print(f'world model open-loop body position error (mm), {run_dir}:')
+    for length in lengths:
+        drawn = replay.sample(rng, length, 256)
+        if drawn is None:
             continue
-        minutes = [e['wall_s'] / 60 for e in evals]
-        ax_s.plot(minutes, [e['success_rate'] for e in evals], 'o--', color=color,
-                  label=f'{algo}, train clips')
-        ax_s.plot(minutes, [e['val']['success_rate'] for e in evals if 'val' in e], 'o-',
-                  color=color, label=f'{algo}, val clips')
-        ax_e.plot(minutes, [e['val']['g_mpjpe_mm'] for e in evals if 'val' in e], 's-',
-                  color=color, label=f'{algo}, val')
-    ax_s.set(xlabel='wall time (min)', ylabel='success (any body within 0.5 m)',
-             title='success at equal wall time')
-    ax_e.set(xlabel='wall time (min)', ylabel='E_g-mpjpe (mm)', title='val E_g-mpjpe')
-    for ax in (ax_s, ax_e):
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / 'algos.png', dpi=110)
-    print(f'plot: {out / "algos.png"}')
+        slots, envs = drawn
+        err = open_loop_error(world, replay.states(slots, envs),
+                              torch.from_numpy(replay.targets[slots[:-1], envs[None, :]]))
+        print(f'  after {length:2d} ticks: {1000 * float(err[-1]):7.1f} mm '
+              f'({len(envs)} windows)')
 
 
 def main() -> int:
@@ -113,6 +109,8 @@ def main() -> int:
     p.add_argument('--init', default='runs/imitator_bandai_flat/actor.safetensors')
     p.add_argument('--out', type=Path, default=Path('out/bench/algos'))
     p.add_argument('--report-only', action='store_true', help='re-print and re-plot')
+    p.add_argument('--drift', action='store_true',
+                   help='also measure the SuperTrack world model against the simulator')
     args = p.parse_args()
     if not args.report_only:
         for path in (args.train_list, args.val, args.config):
@@ -123,10 +121,11 @@ def main() -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         train_list = motion_subset(args.train_list, args.train_clips, args.out)
         t0 = time.time()
-        procs = {a: launch(a, args, train_list) for a in ALGOS}
-        codes = {a: p.wait() for a, p in procs.items()}
+        codes = run_together({a: command(a, args, train_list) for a in ALGOS}, args.out)
         print(f'both runs ended after {(time.time() - t0) / 60:.1f} min: exit codes {codes}')
-    report(args.out)
+    compare({a: args.out / a for a in ALGOS}, 'ticks', args.out / 'algos.png')
+    if args.drift:
+        world_model_drift(args.out / 'supertrack', args.val)
     return 0
 
 

@@ -15,7 +15,7 @@ from simxr_policy.core.supertrack import (collect, policy_loss, ReferenceWindows
                                           SuperTrackConfig)
 from simxr_policy.core.train import deterministic_policy, FINAL, LAST, train
 from simxr_policy.core.train_supertrack import WORLD_MODEL
-from simxr_policy.core.world_model import (rollout_loss, tick_changes,
+from simxr_policy.core.world_model import (open_loop_error, rollout_loss, tick_changes,
                                            WorldModel, WorldModelConfig)
 from simxr_policy.errors import PolicyConfigError
 from simxr_sim.core.motion.rotations import axis_angle_to_mat, axis_angle_to_mat_torch, \
@@ -161,6 +161,8 @@ def test_the_world_model_learns_the_real_ticks(filled):
         opt.step()
         losses.append(float(loss.detach()))
     assert losses[-1] < 0.5 * losses[0]
+    drift = open_loop_error(model, states, targets)
+    assert drift.shape == (4,) and (drift > 0).all() and drift[-1] > drift[0]
 
 
 def test_the_policy_loss_reaches_the_actor_through_a_frozen_world_model(filled):

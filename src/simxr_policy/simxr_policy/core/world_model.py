@@ -199,3 +199,20 @@ def rollout_loss(model: WorldModel, states: list[SimState], targets: torch.Tenso
         pred = model(pred, targets[k])
         loss = loss + state_error(pred, states[k + 1], model.config)
     return loss / (len(states) - 1)
+
+
+@torch.no_grad()
+def open_loop_error(model: WorldModel, states: list[SimState], targets: torch.Tensor
+                    ) -> torch.Tensor:
+    """
+    Return the mean body position error (m) of an open-loop rollout, per tick (W,).
+
+    The model is unrolled from ``states[0]`` with the real ``targets`` (W, B, 69), as in
+    ``rollout_loss``; entry k is the mean distance of the bodies from the real ones after
+    k + 1 ticks: how far a policy rollout of that length can trust the model.
+    """
+    pred, errors = states[0], []
+    for k in range(len(states) - 1):
+        pred = model(pred, targets[k])
+        errors.append((pred.pos - states[k + 1].pos).norm(dim=-1).mean())
+    return torch.stack(errors)

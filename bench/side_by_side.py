@@ -1,0 +1,70 @@
+"""
+Training runs side by side at equal wall time: start them together, wait, compare curves.
+
+Shared by ``bench_imitator_algos.py`` (PPO against SuperTrack) and
+``bench_student_finetune.py`` (cached encoder features against end-to-end fine-tuning).
+Runs started together share whatever else loads the machine alike; each run's own
+``max_wall_minutes`` ends it, so both get the same wall time.
+"""
+
+import json
+from pathlib import Path
+import subprocess
+
+import matplotlib
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+
+COLORS = ('tab:blue', 'tab:red', 'tab:green', 'tab:orange')
+
+
+def run_together(commands: dict[str, list[str]], out: Path) -> dict[str, int]:
+    """Start every command at once (console to OUT/NAME.log), wait for all; exit codes."""
+    procs = {}
+    for name, cmd in commands.items():
+        log = (out / f'{name}.log').open('w')
+        procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+    return {name: p.wait() for name, p in procs.items()}
+
+
+def read_jsonl(path: Path) -> list[dict]:
+    """Return the rows of a JSONL log (none if it is missing)."""
+    if not path.is_file():
+        return []
+    return [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+
+
+def compare(runs: dict[str, Path], count_key: str, plot: Path) -> None:
+    """Print each run's evaluations against wall time and plot success and E_g-mpjpe."""
+    fig, (ax_s, ax_e) = plt.subplots(1, 2, figsize=(12, 4.5))
+    print(f'{"run":>12} {"wall min":>8} {count_key:>10} {"train succ":>10} {"val succ":>8} '
+          f'{"val g-mpjpe":>11} {"val up %":>8}')
+    for (name, run_dir), color in zip(runs.items(), COLORS):
+        evals = read_jsonl(run_dir / 'evals.jsonl')
+        for e in evals:
+            v = e.get('val', {})
+            print(f'{name:>12} {e["wall_s"] / 60:8.1f} {e.get(count_key, 0):10,} '
+                  f'{e["success_rate"]:10.3f} {v.get("success_rate", float("nan")):8.3f} '
+                  f'{v.get("g_mpjpe_mm", float("nan")):11.1f} '
+                  f'{100 * v.get("time_up_fraction", float("nan")):8.1f}')
+        if not evals:
+            continue
+        minutes = [e['wall_s'] / 60 for e in evals]
+        ax_s.plot(minutes, [e['success_rate'] for e in evals], 'o--', color=color,
+                  label=f'{name}, train')
+        val = [(m, e['val']) for m, e in zip(minutes, evals) if 'val' in e]
+        if val:
+            ax_s.plot([m for m, _ in val], [v['success_rate'] for _, v in val], 'o-',
+                      color=color, label=f'{name}, val')
+            ax_e.plot([m for m, _ in val], [v['g_mpjpe_mm'] for _, v in val], 's-',
+                      color=color, label=f'{name}, val')
+    ax_s.set(xlabel='wall time (min)', ylabel='success (0.5 m)', title='success, equal wall time')
+    ax_e.set(xlabel='wall time (min)', ylabel='E_g-mpjpe (mm)', title='val E_g-mpjpe')
+    for ax in (ax_s, ax_e):
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(plot, dpi=110)
+    plt.close(fig)
+    print(f'plot: {plot}')
