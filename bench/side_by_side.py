@@ -34,6 +34,11 @@ def read_jsonl(path: Path) -> list[dict]:
     return [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
 
 
+def _percent(fraction: float | None) -> str:
+    """Return a fraction as a percentage, '-' where it was not measured."""
+    return '-' if fraction is None else f'{100 * fraction:.1f}'
+
+
 def compare(runs: dict[str, Path], count_key: str, plot: Path) -> None:
     """Print each run's evaluations against wall time and plot success and E_g-mpjpe."""
     fig, (ax_s, ax_e) = plt.subplots(1, 2, figsize=(12, 4.5))
@@ -46,7 +51,7 @@ def compare(runs: dict[str, Path], count_key: str, plot: Path) -> None:
             print(f'{name:>12} {e["wall_s"] / 60:8.1f} {e.get(count_key, 0):10,} '
                   f'{e["success_rate"]:10.3f} {v.get("success_rate", float("nan")):8.3f} '
                   f'{v.get("g_mpjpe_mm", float("nan")):11.1f} '
-                  f'{100 * v.get("time_up_fraction", float("nan")):8.1f}')
+                  f'{_percent(v.get("time_up_fraction")):>8}')
         if not evals:
             continue
         minutes = [e['wall_s'] / 60 for e in evals]
