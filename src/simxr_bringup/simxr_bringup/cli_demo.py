@@ -25,9 +25,9 @@ import numpy as np
 from simxr_bringup.core import demo_report
 from simxr_bringup.core.clips import DEMO_CLIP, resolve_clip
 from simxr_bringup.errors import BringupError
+from simxr_bringup.eval_graph import RIG_GRAPHS
 from simxr_eval.core.criteria import headset_on_head
 
-RIG_GRAPHS = {'quest2': 'quest2_eval', 'aria': 'aria_eval'}
 OFFLINE = ('imitator', 'pd_baseline')
 
 

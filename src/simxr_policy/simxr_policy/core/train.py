@@ -19,10 +19,11 @@ such as ``reward/pos``; the ``tensorboard`` package is not installed here), ``ev
 
 from __future__ import annotations
 
+from contextlib import contextmanager, ExitStack
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 import time
-from typing import Callable
+from typing import Callable, Iterator
 
 import numpy as np
 from simxr_eval.core.criteria import ANY_BODY
@@ -332,6 +333,58 @@ def _evaluate(run: _Run, iteration: int, eval_env: ImitationEnv,
     return tags
 
 
+def load_libraries(config: TrainConfig) -> tuple[MotionLibrary, MotionLibrary | None]:
+    """Load the training and (if any) validation motions; refuse a val set that is not held out."""
+    library = load_library(config)
+    val_library = load_library(config, config.val_motions) if config.val_motions else None
+    if val_library is not None and set(val_library.names) & set(library.names):
+        shared = sorted(set(val_library.names) & set(library.names))[:3]
+        raise PolicyConfigError(f'val_motions and motions share motions {shared}; a '
+                                'validation set must be held out')
+    return library, val_library
+
+
+@contextmanager
+def environments(config: TrainConfig, library: MotionLibrary, val_library: MotionLibrary | None,
+                 sampler: HardNegativeSampler
+                 ) -> Iterator[tuple[ImitationEnv, ImitationEnv, ImitationEnv | None]]:
+    """Yield the training env and the train / val evaluation envs; close them all on exit."""
+    with ExitStack() as stack:
+        env = stack.enter_context(ImitationEnv(config.env, library, sampler))
+        eval_env = stack.enter_context(ImitationEnv(
+            eval_env_config(config.env, len(library.names)), library, auto_reset=False))
+        val_env = None if val_library is None else stack.enter_context(ImitationEnv(
+            eval_env_config(config.env, len(val_library.names)), val_library,
+            auto_reset=False))
+        yield env, eval_env, val_env
+
+
+def stop_reason(config: TrainConfig, run: _Run, iteration: int, stop_at: int | None,
+                asked: bool) -> str | None:
+    """Return why the run stops after ``iteration`` (a line for the console), or None."""
+    if asked:
+        return (f'stopped as asked after iteration {iteration + 1}, checkpointed; resume with '
+                '--resume')
+    if config.max_wall_minutes is not None and run.wall_s() / 60.0 >= config.max_wall_minutes:
+        return f'wall-time limit {config.max_wall_minutes} min reached; resume with --resume'
+    if iteration + 1 == stop_at:
+        return f'stopped at iteration {stop_at} as asked (stop_at)'
+    return None
+
+
+def checkpoint_due(config: TrainConfig, iteration: int, stopping: bool) -> bool:
+    """Whether the end of ``iteration`` is checkpointed."""
+    return stopping or (iteration + 1) % config.checkpoint_every == 0 or \
+        iteration + 1 == config.total_iterations
+
+
+def finish(run: _Run, iteration: int) -> TrainResult:
+    """Write ``final`` if the run did all its iterations; return what it reached."""
+    done_all = iteration + 1 >= run.config.total_iterations
+    path = run.save(iteration + 1, FINAL) if done_all else run.out / LAST
+    return TrainResult(iteration + 1, run.global_ticks, run.wall_s(), run.last_eval, path)
+
+
 def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
           progress: Callable[[str], None] = print, stop_at: int | None = None,
           stop_requested: Callable[[], bool] = lambda: False) -> TrainResult:
@@ -348,25 +401,15 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
         return train_supertrack(config, out_dir, resume, progress, stop_at, stop_requested)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    library = load_library(config)
-    val_library = load_library(config, config.val_motions) if config.val_motions else None
-    if val_library is not None and set(val_library.names) & set(library.names):
-        shared = sorted(set(val_library.names) & set(library.names))[:3]
-        raise PolicyConfigError(f'val_motions and motions share motions {shared}; a '
-                                'validation set must be held out')
+    library, val_library = load_libraries(config)
     run = _set_up(config, out, library, resume, progress)
     (out / 'config.yaml').write_text(yaml.safe_dump(to_dict(config), sort_keys=False))
     scalars = ScalarLog(out / 'scalars.jsonl', run.start_iteration)
     evals = ScalarLog(out / 'evals.jsonl', run.start_iteration)
     buffer = RolloutBuffer(config.ppo.rollout_steps, config.env.num_envs, config.env.obs_size,
                            smpl.NUM_DOF, next(run.model.parameters()).device)
-    env = ImitationEnv(config.env, library, run.sampler)
-    eval_env = ImitationEnv(eval_env_config(config.env, len(library.names)), library,
-                            auto_reset=False)
-    val_env = None if val_library is None else ImitationEnv(
-        eval_env_config(config.env, len(val_library.names)), val_library, auto_reset=False)
     iteration = run.start_iteration
-    try:
+    with environments(config, library, val_library, run.sampler) as (env, eval_env, val_env):
         obs = env.reset_all(run.rng)
         for iteration in range(run.start_iteration, config.total_iterations):
             if config.ppo.lr_schedule == 'linear':
@@ -392,30 +435,16 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
             progress(progress_line(row, run.last_eval))
 
             # Checkpoint, then restart every episode from the saved generator (exact resume).
-            asked = stop_requested()
-            out_of_time = (config.max_wall_minutes is not None and
-                           run.wall_s() / 60.0 >= config.max_wall_minutes) or \
-                iteration + 1 == stop_at or asked
-            if (iteration + 1) % config.checkpoint_every == 0 or out_of_time or \
-                    iteration + 1 == config.total_iterations:
+            reason = stop_reason(config, run, iteration, stop_at, stop_requested())
+            if checkpoint_due(config, iteration, reason is not None):
                 run.save(iteration + 1)
                 obs = env.reset_all(run.rng)
-            if out_of_time:
-                progress(f'stopped as asked after iteration {iteration + 1}, checkpointed; '
-                         'resume with --resume' if asked else
-                         f'wall-time limit {config.max_wall_minutes} min reached; resume with '
-                         '--resume')
+            if reason is not None:
+                progress(reason)
                 break
         else:
             iteration = config.total_iterations - 1
-    finally:
-        env.close()
-        eval_env.close()
-        if val_env is not None:
-            val_env.close()
-    done_all = iteration + 1 >= config.total_iterations
-    path = run.save(iteration + 1, FINAL) if done_all else out / LAST
-    return TrainResult(iteration + 1, run.global_ticks, run.wall_s(), run.last_eval, path)
+    return finish(run, iteration)
 
 
 def _resumable(config: dict) -> dict:

@@ -28,9 +28,9 @@ from simxr_policy.core.config_io import to_dict
 from simxr_policy.core.env import ImitationEnv
 from simxr_policy.core.supertrack import (collect, CollectStats, policy_loss, ReferenceWindows,
                                           Replay)
-from simxr_policy.core.train import (_evaluate, _Run, _set_up, eval_env_config, FINAL, LAST,
-                                     load_library, termination_distance, TrainConfig,
-                                     TrainResult)
+from simxr_policy.core.train import (_evaluate, _Run, _set_up, checkpoint_due, environments,
+                                     finish, load_libraries, stop_reason,
+                                     termination_distance, TrainConfig, TrainResult)
 from simxr_policy.core.train_log import progress_line, ScalarLog
 from simxr_policy.core.world_model import rollout_loss, WorldModel
 from simxr_policy.errors import PolicyConfigError
@@ -142,8 +142,7 @@ def train_supertrack(config: TrainConfig, out_dir: str | Path, resume: bool = Fa
                                 'env.action_mode: residual')
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    library = load_library(config)
-    val_library = load_library(config, config.val_motions) if config.val_motions else None
+    library, val_library = load_libraries(config)
     run = _set_up(config, out, library, resume, progress)
     run.lr = config.supertrack.policy_lr
     world = _world(config)
@@ -152,13 +151,9 @@ def train_supertrack(config: TrainConfig, out_dir: str | Path, resume: bool = Fa
     (out / 'config.yaml').write_text(yaml.safe_dump(to_dict(config), sort_keys=False))
     scalars = ScalarLog(out / 'scalars.jsonl', run.start_iteration)
     evals = ScalarLog(out / 'evals.jsonl', run.start_iteration)
-    env = ImitationEnv(config.env, library, run.sampler)
-    eval_env = ImitationEnv(eval_env_config(config.env, len(library.names)), library,
-                            auto_reset=False)
-    val_env = None if val_library is None else ImitationEnv(
-        eval_env_config(config.env, len(val_library.names)), val_library, auto_reset=False)
-    refs, st, iteration = ReferenceWindows(env), config.supertrack, run.start_iteration
-    try:
+    st, iteration = config.supertrack, run.start_iteration
+    with environments(config, library, val_library, run.sampler) as (env, eval_env, val_env):
+        refs = ReferenceWindows(env)
         env.reset_all(run.rng)
         for iteration in range(run.start_iteration, config.total_iterations):
             for group in run.optimizer.param_groups:
@@ -181,25 +176,13 @@ def train_supertrack(config: TrainConfig, out_dir: str | Path, resume: bool = Fa
             scalars.write(row)
             progress(progress_line(row, run.last_eval) +
                      f' wm={losses["world_model"]:.3f} pol={losses.get("policy_track", 0):.3f}')
-            asked = stop_requested()
-            out_of_time = (config.max_wall_minutes is not None and
-                           run.wall_s() / 60.0 >= config.max_wall_minutes) or \
-                iteration + 1 == stop_at or asked
-            if (iteration + 1) % config.checkpoint_every == 0 or out_of_time or \
-                    iteration + 1 == config.total_iterations:
+            reason = stop_reason(config, run, iteration, stop_at, stop_requested())
+            if checkpoint_due(config, iteration, reason is not None):
                 run.save(iteration + 1)
                 world.save(out, iteration + 1)
-            if out_of_time:
-                progress(f'stopped after iteration {iteration + 1}, checkpointed; resume with '
-                         '--resume')
+            if reason is not None:
+                progress(reason)
                 break
         else:
             iteration = config.total_iterations - 1
-    finally:
-        env.close()
-        eval_env.close()
-        if val_env is not None:
-            val_env.close()
-    done_all = iteration + 1 >= config.total_iterations
-    path = run.save(iteration + 1, FINAL) if done_all else out / LAST
-    return TrainResult(iteration + 1, run.global_ticks, run.wall_s(), run.last_eval, path)
+    return finish(run, iteration)
