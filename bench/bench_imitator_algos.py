@@ -80,9 +80,8 @@ def world_model_drift(run_dir: Path, val: Path, ticks: int = 64) -> None:
     library = load_library(config, (f'@{val}',))
     rng = np.random.default_rng(0)
     with ImitationEnv(replace(config.env, num_envs=32, num_workers=1), library) as env:
-        env.reset_all(rng)
         replay = Replay(ticks, 32)
-        collect(model, env, replay, np.zeros(32, np.int64), rng, ticks)
+        collect(model, env, replay, np.zeros(32, np.int64), rng, ticks, env.reset_all(rng))
     lengths = (1, 2, 4, 8, 16, 32)
     print(f'world model open-loop body position error (mm), {run_dir}:')
     for length in lengths:

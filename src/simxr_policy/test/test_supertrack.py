@@ -42,8 +42,7 @@ def filled(library):
                                                         critic_hidden=(32,)))
     replay, episode = Replay(64, 4), np.zeros(4, np.int64)
     env = ImitationEnv(cfg, library)
-    env.reset_all(rng)
-    stats = collect(model, env, replay, episode, rng, 40)
+    stats = collect(model, env, replay, episode, rng, 40, env.reset_all(rng))
     yield env, model, replay, episode, stats
     env.close()
 
@@ -103,6 +102,11 @@ def test_the_replay_keeps_windows_inside_one_episode(filled):
     frames = replay.frame[slots, envs[None, :]]
     assert (np.diff(frames, axis=0) == 1).all()
     assert replay.sample(rng, 64, 10) is None   # longer than what is held
+    # the transitions of the last 5 ticks: 4 envs x 5, less those that cross a reset
+    (starts, ends), envs = replay.latest(5)
+    assert 0 < len(envs) <= 20 and (replay.episode[starts, envs] == replay.episode[ends, envs]
+                                    ).all()
+    assert (replay.frame[ends, envs] - replay.frame[starts, envs] == 1).all()
 
 
 def test_the_replay_wraps_around(library):
@@ -111,9 +115,8 @@ def test_the_replay_wraps_around(library):
     model = ActorCritic(cfg.obs_size, 69, NetworkConfig(actor_hidden=(16,),
                                                         critic_hidden=(16,)))
     with ImitationEnv(cfg, library) as env:
-        env.reset_all(rng)
         replay, episode = Replay(10, 2), np.zeros(2, np.int64)
-        collect(model, env, replay, episode, rng, 25)
+        collect(model, env, replay, episode, rng, 25, env.reset_all(rng))
     assert replay.size == 10 and replay.head == 5
     slots, envs = replay.sample(rng, 4, 50)
     frames = replay.frame[slots, envs[None, :]]

@@ -160,6 +160,20 @@ class Replay:
         slots = (oldest + t0[None, :] + np.arange(length + 1)[:, None]) % self.capacity
         return slots, e
 
+    def latest(self, ticks: int) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Return the transitions that end in the last ``ticks`` stored: slots (2, K), envs (K,).
+
+        Each stored transition ends in exactly one collection, so folding these into the
+        world model's statistics after every collection counts each real tick once.
+        """
+        n = max(min(ticks, self.size - 1), 0)
+        ends = np.repeat((self.head - 1 - np.arange(n)) % self.capacity, self.num_envs)
+        envs = np.tile(np.arange(self.num_envs), n)
+        starts = (ends - 1) % self.capacity
+        same = self.episode[starts, envs] == self.episode[ends, envs]
+        return np.stack([starts[same], ends[same]]), envs[same]
+
     def states(self, slots: np.ndarray, envs: np.ndarray) -> list[SimState]:
         """Return the stored states of (L+1, B) slots as L + 1 batches."""
         return [SimState(**{k: torch.from_numpy(v[row, envs]) for k, v in self.fields.items()})
@@ -168,8 +182,9 @@ class Replay:
 
 @dataclass
 class CollectStats:
-    """What one collection did (the learning curve's rollout figures)."""
+    """What one collection did (the learning curve's rollout figures) and where it ended."""
 
+    obs: np.ndarray
     term_means: dict[str, float]
     reward_mean: float
     episode_lengths: list[float]
@@ -179,20 +194,26 @@ class CollectStats:
 
 
 def collect(model: ActorCritic, env: ImitationEnv, replay: Replay, episode: np.ndarray,
-            rng: np.random.Generator, ticks: int) -> CollectStats:
-    """Drive ``env`` for ``ticks`` ticks with the noisy policy into ``replay``."""
+            rng: np.random.Generator, ticks: int, obs: np.ndarray) -> CollectStats:
+    """
+    Drive ``env`` for ``ticks`` ticks with the noisy policy into ``replay``.
+
+    ``obs``: the environment's current observations (``reset_all``'s, or the last
+    collection's ``CollectStats.obs``): each tick's step returns the next ones.
+    """
     t_start = time.perf_counter()
     sums, reward_sum, falls, lengths = dict.fromkeys(TERMS, 0.0), 0.0, 0, []
     std = model.log_std.detach().exp()
     for _ in range(ticks):
-        obs = torch.as_tensor(env.observe(), dtype=torch.float32)
-        model.obs_norm.update(obs)
+        obs_t = torch.as_tensor(obs, dtype=torch.float32)
+        model.obs_norm.update(obs_t)
         with torch.no_grad():
-            action = model.actor(model.obs_norm(obs))
+            action = model.actor(model.obs_norm(obs_t))
             action = action + std * torch.randn_like(action)
         targets = env.targets(action.numpy().astype(np.float64))
         replay.add(env, targets, episode)
         result = env.step_targets(targets, rng)
+        obs = result.obs
         done = result.terminated | result.truncated
         episode += done
         lengths += result.episode_ticks[done].tolist()
@@ -200,8 +221,8 @@ def collect(model: ActorCritic, env: ImitationEnv, replay: Replay, episode: np.n
             sums[k] += float(result.terms[k].mean())
         reward_sum += float(result.reward.mean())
         falls += int(result.terminated.sum())
-    return CollectStats({k: v / ticks for k, v in sums.items()}, reward_sum / ticks, lengths,
-                        falls, ticks * env.num_envs, time.perf_counter() - t_start)
+    return CollectStats(obs, {k: v / ticks for k, v in sums.items()}, reward_sum / ticks,
+                        lengths, falls, ticks * env.num_envs, time.perf_counter() - t_start)
 
 
 class ReferenceWindows:

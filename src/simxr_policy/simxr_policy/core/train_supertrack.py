@@ -69,6 +69,15 @@ def _world(config: TrainConfig) -> _World:
                   Replay(st.replay_ticks, env.num_envs), np.zeros(env.num_envs, np.int64))
 
 
+def _observe_new_ticks(world: _World, ticks: int) -> None:
+    """Fold the transitions a collection just stored into the world model's statistics."""
+    slots, envs = world.replay.latest(ticks)
+    if len(envs):
+        before, after = world.replay.states(slots, envs)
+        world.model.observe(before, torch.from_numpy(world.replay.targets[slots[0], envs]),
+                            after)
+
+
 def _fit_world_model(world: _World, rng: np.random.Generator, updates: int) -> float:
     """Take ``updates`` world model steps on replay windows; return the mean loss (or nan)."""
     c, losses = world.model.config, []
@@ -79,8 +88,6 @@ def _fit_world_model(world: _World, rng: np.random.Generator, updates: int) -> f
         slots, envs = drawn
         states = world.replay.states(slots, envs)
         targets = torch.from_numpy(world.replay.targets[slots[:-1], envs[None, :]])
-        for k in range(len(states) - 1):  # the statistics follow what is seen
-            world.model.observe(states[k], targets[k], states[k + 1])
         loss = rollout_loss(world.model, states, targets)
         world.optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -154,14 +161,16 @@ def train_supertrack(config: TrainConfig, out_dir: str | Path, resume: bool = Fa
     st, iteration = config.supertrack, run.start_iteration
     with environments(config, library, val_library, run.sampler) as (env, eval_env, val_env):
         refs = ReferenceWindows(env)
-        env.reset_all(run.rng)
+        obs = env.reset_all(run.rng)
         for iteration in range(run.start_iteration, config.total_iterations):
             for group in run.optimizer.param_groups:
                 group['lr'] = run.lr
             env.max_distance = termination_distance(config, iteration)
             torch.set_num_threads(1)
             stats = collect(run.model, env, world.replay, world.episode, run.rng,
-                            st.collect_ticks)
+                            st.collect_ticks, obs)
+            obs = stats.obs
+            _observe_new_ticks(world, st.collect_ticks)
             run.global_ticks += stats.ticks
             torch.set_num_threads(config.torch_threads)
             t_update = time.perf_counter()
