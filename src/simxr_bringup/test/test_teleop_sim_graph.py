@@ -75,13 +75,16 @@ def test_the_imitator_avatar_stays_up_and_the_robot_tracks_without_flipping(
         tracked_from = len(probe.arrivals)
         wait_for(lambda: len(probe.states) and probe.states[-1][0] >= clip_frames + HELD_TICKS
                  or not graph.running, timeout=240, message='the clip played and held')
+        # What the clip and its hold produced: the graph loops the clip afterwards (its
+        # ticks restart at 0), which the wait for the bridge below may already see.
+        played = list(probe.states)
         seen = probe.bridge_updates
         wait_for(lambda: probe.bridge_updates > seen + 1, timeout=30,
                  message='the bridge diagnostics after the clip')
         final = probe.counters()
         assert graph.running, graph.exits
-    ticks = [s[0] for s in probe.states]
-    assert ticks[-1] >= clip_frames + HELD_TICKS and not any(s[1] for s in probe.states)
+    ticks = [s[0] for s in played]
+    assert ticks[-1] >= clip_frames + HELD_TICKS and not any(s[1] for s in played)
     assert min(s[2] for s in probe.states) > 1.2          # the head stays at standing height
     # One ramp-in (activation, maybe after a start-up hold), then no hold and no ramp-in but
     # the deadman's own: on a loaded machine the avatar's states can pause longer than the
