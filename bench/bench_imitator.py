@@ -30,7 +30,8 @@ from simxr_policy.core.env import ImitationEnv
 from simxr_policy.core.imitator import evaluate_imitator, Imitator
 from simxr_policy.core.networks import ActorCritic
 from simxr_policy.core.ppo import compute_gae, ppo_update, PPOConfig, RolloutBuffer
-from simxr_policy.core.train import DEFAULT_MOTIONS, load_library, TrainConfig
+from simxr_policy.core.train_config import DEFAULT_MOTIONS, TrainConfig
+from simxr_policy.core.train_run import load_library
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.reference import build_library
 import torch

@@ -1,19 +1,24 @@
 """
-PPO against SuperTrack at equal wall time on the same motions (issue 10, item 3).
+Imitator training variants at equal wall time on the same motions (issue 10, item 3).
 
-Runs ``simxr train imitator`` twice *at the same time*, once per ``--algo``, from the same
-config, seed, motions and warm start, for the same wall-clock minutes, so whatever else
-loads the machine loads both alike; each gets one torch thread and one physics thread.
-Then it prints both runs' evaluations (success on the training and the held-out motions,
-E_g-mpjpe, ticks simulated) against wall time, and draws one plot with both learning
-curves (``algos.png`` in ``--out``).
+Runs ``simxr train imitator`` once per variant *at the same time*, from the same config,
+seed, motions and warm start, for the same wall-clock minutes, so whatever else loads the
+machine loads them alike; each gets one torch thread and one physics thread. Then it prints
+every run's evaluations (success on the training and the held-out motions, E_g-mpjpe, ticks
+simulated) against wall time, and draws one plot with all learning curves (``algos.png``
+in ``--out``).
+
+The default variants are PPO against SuperTrack. ``--variant LABEL=ALGO[,KEY=VALUE...]``
+replaces them: ``--variant control=ppo --variant gamma99=ppo,ppo.gamma=0.99`` compares a
+hyper-parameter (``KEY=VALUE`` are ``--set`` overrides of the config).
 
 The training motions are ``--train-clips`` clips evenly spread over a motion list (default
-the flat-foot Bandai train split of ``simxr motion import``); the held-out ones are
-``--val`` (default its val split). Neither is shipped: import them first (README).
+the flat-foot Bandai train split of ``simxr motion import``; 0: all of it); the held-out
+ones are ``--val`` (default its val split). Neither is shipped: import them first (README).
 
 Usage: python bench/bench_imitator_algos.py [--minutes 25] [--train-clips 128]
            [--init runs/imitator_bandai_flat/actor.safetensors] [--out out/bench/algos]
+           [--variant LABEL=ALGO[,KEY=VALUE...] ...]
 """
 
 import argparse
@@ -25,6 +30,7 @@ import time
 from side_by_side import compare, run_together
 
 ALGOS = ('ppo', 'supertrack')
+DEFAULT_VARIANTS = ('ppo=ppo', 'supertrack=supertrack')
 #: iterations between evaluations: about the same wall time for both (a SuperTrack
 #: iteration does 12 gradient steps beside its 4096 ticks, about 3x a PPO iteration)
 EVAL_EVERY = {'ppo': 36, 'supertrack': 12}
@@ -34,6 +40,7 @@ def motion_subset(listing: Path, count: int, out: Path) -> Path:
     """Write ``count`` entries evenly spread over motion list ``listing``; return the file."""
     names = [x.strip() for x in listing.read_text().splitlines()
              if x.strip() and not x.startswith('#')]
+    count = count or len(names)
     step = max(len(names) / count, 1.0)
     picked = [names[int(i * step)] for i in range(min(count, len(names)))]
     path = out / 'train_subset.txt'
@@ -41,14 +48,25 @@ def motion_subset(listing: Path, count: int, out: Path) -> Path:
     return path
 
 
-def command(algo: str, args: argparse.Namespace, train_list: Path) -> list[str]:
+def parse_variant(text: str) -> tuple[str, str, list[str]]:
+    """Return (label, algo, overrides) of ``LABEL=ALGO[,KEY=VALUE...]``; ValueError if bad."""
+    label, _, rest = text.partition('=')
+    algo, *overrides = rest.split(',')
+    if not label or algo not in ALGOS or any('=' not in o for o in overrides):
+        raise ValueError(f'--variant {text!r}: expected LABEL=ALGO[,KEY=VALUE...] with ALGO '
+                         f'one of {", ".join(ALGOS)}')
+    return label, algo, overrides
+
+
+def command(label: str, algo: str, overrides: list[str], args: argparse.Namespace,
+            train_list: Path) -> list[str]:
     """Return the ``simxr train imitator`` command line of one run."""
     sets = [f'motions=["@{train_list}"]', f'val_motions=["@{args.val}"]',
             f'max_wall_minutes={args.minutes}', f'init_from={args.init}',
             f'sampler.eval_every={EVAL_EVERY[algo]}', 'env.num_workers=1', 'torch_threads=1',
-            'checkpoint_every=1000000']
+            'checkpoint_every=1000000', *overrides]
     cmd = ['simxr', 'train', 'imitator', '--config', str(args.config), '--algo', algo,
-           '--out', str(args.out / algo)]
+           '--out', str(args.out / label)]
     for s in sets:
         cmd += ['--set', s]
     return cmd
@@ -67,7 +85,8 @@ def world_model_drift(run_dir: Path, val: Path, ticks: int = 64) -> None:
     from simxr_policy.core.env import ImitationEnv
     from simxr_policy.core.networks import ActorCritic
     from simxr_policy.core.supertrack import collect, Replay
-    from simxr_policy.core.train import load_library, TrainConfig
+    from simxr_policy.core.train_config import TrainConfig
+    from simxr_policy.core.train_run import load_library
     from simxr_policy.core.train_supertrack import WORLD_MODEL
     from simxr_policy.core.world_model import open_loop_error, WorldModel
     import torch
@@ -102,15 +121,22 @@ def main() -> int:
     p.add_argument('--train-list', type=Path,
                    default=Path('out/motions/bandai_flat/train.txt'))
     p.add_argument('--val', type=Path, default=Path('out/motions/bandai_flat/val.txt'))
-    p.add_argument('--train-clips', type=int, default=128)
+    p.add_argument('--train-clips', type=int, default=128, help='0: the whole list')
     p.add_argument('--config', type=Path,
                    default=Path('src/simxr_policy/config/imitator_bandai_flat.yaml'))
     p.add_argument('--init', default='runs/imitator_bandai_flat/actor.safetensors')
     p.add_argument('--out', type=Path, default=Path('out/bench/algos'))
+    p.add_argument('--variant', action='append', default=None,
+                   help='LABEL=ALGO[,KEY=VALUE...] (repeat; default: ppo and supertrack)')
     p.add_argument('--report-only', action='store_true', help='re-print and re-plot')
     p.add_argument('--drift', action='store_true',
                    help='also measure the SuperTrack world model against the simulator')
     args = p.parse_args()
+    try:
+        variants = [parse_variant(v) for v in args.variant or DEFAULT_VARIANTS]
+    except ValueError as exc:
+        print(f'bench_imitator_algos: {exc}', file=sys.stderr)
+        return 2
     if not args.report_only:
         for path in (args.train_list, args.val, args.config):
             if not path.is_file():
@@ -120,11 +146,15 @@ def main() -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         train_list = motion_subset(args.train_list, args.train_clips, args.out)
         t0 = time.time()
-        codes = run_together({a: command(a, args, train_list) for a in ALGOS}, args.out)
-        print(f'both runs ended after {(time.time() - t0) / 60:.1f} min: exit codes {codes}')
-    compare({a: args.out / a for a in ALGOS}, 'ticks', args.out / 'algos.png')
+        codes = run_together({label: command(label, algo, sets, args, train_list)
+                              for label, algo, sets in variants}, args.out)
+        print(f'the runs ended after {(time.time() - t0) / 60:.1f} min: exit codes {codes}')
+    compare({label: args.out / label for label, _, _ in variants}, 'ticks',
+            args.out / 'algos.png')
     if args.drift:
-        world_model_drift(args.out / 'supertrack', args.val)
+        for label, algo, _ in variants:
+            if algo == 'supertrack':
+                world_model_drift(args.out / label, args.val)
     return 0
 
 

@@ -1,5 +1,5 @@
 # simxr train imitator --config src/simxr_policy/config/imitator.yaml --out out/train/imitator
-# Fields of simxr_policy.core.train.TrainConfig; omitted ones keep their documented defaults.
+# Fields of simxr_policy.core.train_config.TrainConfig; omitted ones keep their documented defaults.
 # A run on the built-in procedural motions only: it needs no external data. The shipped
 # imitator is trained with imitator_bandai.yaml on real motion capture.
 seed: 0

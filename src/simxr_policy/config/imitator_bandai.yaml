@@ -3,7 +3,7 @@
 #   simxr motion import ../shared/motions/bandai -o out/motions/bandai   # npz + split lists
 #   simxr train imitator --config src/simxr_policy/config/imitator_bandai.yaml \
 #       --out out/train/imitator_bandai
-# Fields of simxr_policy.core.train.TrainConfig; omitted ones keep their documented defaults.
+# Fields of simxr_policy.core.train_config.TrainConfig; omitted ones keep their documented defaults.
 seed: 0
 motions: ['@out/motions/bandai/train.txt']
 val_motions: ['@out/motions/bandai/val.txt']

@@ -5,7 +5,7 @@
 #   simxr motion import ../shared/motions/bandai -o out/motions/bandai_flat   # flat feet (foot_rest)
 #   simxr train imitator --config src/simxr_policy/config/imitator_bandai_flat.yaml \
 #       --out out/train/imitator_bandai_flat            # Ctrl-C / SIGTERM, then --resume
-# Fields of simxr_policy.core.train.TrainConfig; omitted ones keep their documented defaults.
+# Fields of simxr_policy.core.train_config.TrainConfig; omitted ones keep their documented defaults.
 seed: 1
 motions: ['@out/motions/bandai_flat/train.txt']
 val_motions: ['@out/motions/bandai_flat/val.txt']

@@ -24,7 +24,8 @@ from simxr_policy.cli_student import add_train_student
 from simxr_policy.core.config_io import apply_overrides, from_dict, load_yaml
 from simxr_policy.core.imitator import export_inference
 from simxr_policy.core.student.checkpoint import export_student, is_student_checkpoint
-from simxr_policy.core.train import ALGOS, LAST, train, TrainConfig
+from simxr_policy.core.train import train
+from simxr_policy.core.train_config import ALGOS, LAST, TrainConfig
 from simxr_policy.core.train_log import plot_learning_curve
 from simxr_policy.errors import PolicyError
 from simxr_policy.graceful_stop import GracefulStop

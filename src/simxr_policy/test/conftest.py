@@ -4,7 +4,7 @@ import pytest
 from simxr_policy.core.env import EnvConfig
 from simxr_policy.core.ppo import PPOConfig
 from simxr_policy.core.sampler import SamplerConfig
-from simxr_policy.core.train import TrainConfig
+from simxr_policy.core.train_config import TrainConfig
 
 TINY_MOTIONS = ('procedural:stand:1', 'procedural:walk:1')
 

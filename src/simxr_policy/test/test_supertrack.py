@@ -13,7 +13,9 @@ from simxr_policy.core.ppo import PPOConfig, RolloutBuffer
 from simxr_policy.core.ppo_rollout import collect_rollout
 from simxr_policy.core.supertrack import (collect, policy_loss, ReferenceWindows, Replay,
                                           SuperTrackConfig)
-from simxr_policy.core.train import deterministic_policy, FINAL, LAST, train
+from simxr_policy.core.train import train
+from simxr_policy.core.train_config import FINAL, LAST
+from simxr_policy.core.train_run import deterministic_policy
 from simxr_policy.core.train_supertrack import WORLD_MODEL
 from simxr_policy.core.world_model import (open_loop_error, rollout_loss, tick_changes,
                                            WorldModel, WorldModelConfig)
@@ -211,7 +213,7 @@ def test_supertrack_config_refuses_windows_longer_than_the_replay():
     with pytest.raises(PolicyConfigError, match='replay_ticks'):
         SuperTrackConfig(replay_ticks=40, policy_window_ticks=32)
     with pytest.raises(PolicyConfigError, match='algo'):
-        from simxr_policy.core.train import TrainConfig
+        from simxr_policy.core.train_config import TrainConfig
         TrainConfig(algo='sac')
 
 

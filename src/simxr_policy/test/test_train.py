@@ -7,7 +7,8 @@ import signal
 import numpy as np
 import pytest
 from simxr_policy.core import checkpoint as ckpt
-from simxr_policy.core.train import FINAL, LAST, train
+from simxr_policy.core.train import train
+from simxr_policy.core.train_config import FINAL, LAST
 from simxr_policy.core.train_log import plot_learning_curve
 from simxr_policy.errors import CheckpointError, PolicyConfigError
 from simxr_policy.graceful_stop import GracefulStop
@@ -122,7 +123,7 @@ def test_same_seed_and_config_give_the_same_first_1000_updates(tmp_path, tiny_co
 
 def test_device_setting(monkeypatch):
     from dataclasses import replace
-    from simxr_policy.core.train import resolve_device, TrainConfig
+    from simxr_policy.core.train_config import resolve_device, TrainConfig
     with pytest.raises(PolicyConfigError, match='device'):
         TrainConfig(device='tpu')
     monkeypatch.setattr(torch.cuda, 'is_available', lambda: False)

@@ -5,7 +5,8 @@ from dataclasses import replace
 import pytest
 from simxr_policy.core.networks import ActorCritic, NetworkConfig
 from simxr_policy.core.shipped import shipped_checkpoint
-from simxr_policy.core.train import termination_distance, TrainConfig, warm_start
+from simxr_policy.core.train_config import termination_distance, TrainConfig
+from simxr_policy.core.train_run import warm_start
 from simxr_policy.errors import PolicyConfigError
 import torch
 
@@ -35,7 +36,7 @@ def test_warm_start_takes_the_actor_and_leaves_the_critic():
 
 
 def test_a_field_added_since_a_checkpoint_counts_as_its_default():
-    from simxr_policy.core.train import _with_defaults
+    from simxr_policy.core.train_run import _with_defaults
     stored = {'seed': 3, 'env': {'num_envs': 8}}
     defaults = {'seed': 0, 'critic_warmup_iterations': 0, 'env': {'num_envs': 64, 'k': 1}}
     assert _with_defaults(stored, defaults) == {

@@ -122,7 +122,8 @@ def evaluate_imitator(imitator: Imitator, library: MotionLibrary, record: Collec
     target, the PD-only baseline on the same humanoid and motions. ``progress(done, total)``
     hears the motions done after each batch of ``num_envs`` motions played together.
     """
-    from simxr_policy.core.train import deterministic_policy, eval_env_config
+    from simxr_policy.core.train_config import eval_env_config
+    from simxr_policy.core.train_run import deterministic_policy
     config = eval_env_config(imitator.env_config, len(library.names))
     if pd_baseline:
         config = replace(config, action_mode='residual')

@@ -28,10 +28,10 @@ from simxr_policy.core.config_io import to_dict
 from simxr_policy.core.env import ImitationEnv
 from simxr_policy.core.supertrack import (collect, CollectStats, policy_loss, ReferenceWindows,
                                           Replay)
-from simxr_policy.core.train import (_evaluate, _Run, _set_up, checkpoint_due, environments,
-                                     finish, load_libraries, stop_reason,
-                                     termination_distance, TrainConfig, TrainResult)
+from simxr_policy.core.train_config import termination_distance, TrainConfig, TrainResult
 from simxr_policy.core.train_log import progress_line, ScalarLog
+from simxr_policy.core.train_run import (checkpoint_due, environments, evaluate_run, finish,
+                                         load_libraries, Run, set_up, stop_reason)
 from simxr_policy.core.world_model import rollout_loss, WorldModel
 from simxr_policy.errors import PolicyConfigError
 import torch
@@ -97,7 +97,7 @@ def _fit_world_model(world: _World, rng: np.random.Generator, updates: int) -> f
     return float(np.mean(losses)) if losses else float('nan')
 
 
-def _fit_policy(run: _Run, world: _World, refs: ReferenceWindows, rng: np.random.Generator,
+def _fit_policy(run: Run, world: _World, refs: ReferenceWindows, rng: np.random.Generator,
                 updates: int) -> dict[str, float]:
     """Take ``updates`` gradient steps of the actor through the (frozen) world model."""
     st = run.config.supertrack
@@ -126,7 +126,7 @@ def _fit_policy(run: _Run, world: _World, refs: ReferenceWindows, rng: np.random
     return {k: float(np.mean([r[k] for r in rows])) for k in rows[0]} if rows else {}
 
 
-def _scalars(run: _Run, iteration: int, env: ImitationEnv, stats: CollectStats,
+def _scalars(run: Run, iteration: int, env: ImitationEnv, stats: CollectStats,
              losses: dict[str, float], update_s: float) -> dict:
     """Return the iteration's row of ``scalars.jsonl`` (PPO's tags where they agree)."""
     return {'iteration': iteration, 'ticks': run.global_ticks, 'wall_s': run.wall_s(),
@@ -150,7 +150,7 @@ def train_supertrack(config: TrainConfig, out_dir: str | Path, resume: bool = Fa
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     library, val_library = load_libraries(config)
-    run = _set_up(config, out, library, resume, progress)
+    run = set_up(config, out, library, resume, progress)
     run.lr = config.supertrack.policy_lr
     world = _world(config)
     if resume and run.start_iteration > 0 and (out / WORLD_MODEL).is_file():
@@ -179,7 +179,7 @@ def train_supertrack(config: TrainConfig, out_dir: str | Path, resume: bool = Fa
                 losses.update(_fit_policy(run, world, refs, run.rng, st.policy_updates))
             row = _scalars(run, iteration, env, stats, losses, time.perf_counter() - t_update)
             if (iteration + 1) % config.sampler.eval_every == 0:
-                row.update(_evaluate(run, iteration, eval_env, val_env))
+                row.update(evaluate_run(run, iteration, eval_env, val_env))
                 evals.write({**run.last_eval, 'ticks': run.global_ticks,
                              'wall_s': row['wall_s']})
             scalars.write(row)
