@@ -1,21 +1,21 @@
 """
 Dataset generation throughput, before and after, side by side in one run.
 
-Runs ``simxr_data.core.dataset.generate`` (what ``simxr dataset generate`` calls) on the same
-motions with the same settings (quest2 rig, training size 4 x 160x120, default domain
+Runs ``simxr_data.core.dataset.generate`` (what ``simxr dataset generate`` calls) on the
+same motions with the same settings (quest2 rig, training size 4 x 160x120, default domain
 randomization) once per version of the ``simxr_data`` package, in a fresh interpreter each:
-``--revs`` names git revisions (the ``simxr_data``, ``simxr_sensors`` and ``simxr_sim`` Python
-packages of that revision are checked out into a temporary folder and put first on
-PYTHONPATH, so each version runs with the code it was committed with) and ``worktree`` the
-working tree itself; ``REV+NAME=VALUE`` runs a version with an environment variable set
-(e.g. ``worktree+LP_NUM_THREADS=2``, Mesa's raster threads per process). Versions are run
-in turns (A B A B ...) for ``--rounds`` rounds, so that the load of other processes on the
-machine falls on all of them alike; the table (printed after every round) gives per
-version the median frames/s (a frame is the rig's four views plus CameraInfo, pose, /tf and
-the reference pose, all written to MCAP), the spread over rounds, CPU milliseconds per frame
-(this process and its workers: the figure least bent by other load), and the ratios to the
-first version (frames/s: median over rounds of the per-round ratios). Listing one revision
-per change (``--revs A,B,C,worktree``) shows what each change bought.
+``--revs`` names git revisions (the Python packages of that revision are exported into a
+temporary folder and put first on PYTHONPATH, so each version runs with the code it was
+committed with) and ``worktree`` the working tree itself; ``REV+NAME=VALUE`` runs a version
+with an environment variable set (e.g. ``worktree+LP_NUM_THREADS=2``, Mesa's raster threads
+per process). Versions are run in turns (A B A B ...) for ``--rounds`` rounds, so that the
+load of other processes on the machine falls on all of them alike; the table (printed after
+every round) gives per version the median frames/s (a frame is the rig's four views plus
+CameraInfo, pose, /tf and the reference pose, all written to MCAP), the spread over rounds,
+CPU milliseconds per frame (this process and its workers: the figure least bent by other
+load), and the ratios to the first version (frames/s: median over rounds of the per-round
+ratios). Listing one revision per change (``--revs A,B,C,worktree``) shows what each change
+bought.
 
 Motions: ``--motions`` (comma-separated specs, default two 4 s procedural motions, which need
 no data) plus ``--bandai N`` clips evenly spread over the shared Bandai BVH files, imported
@@ -38,13 +38,12 @@ import tempfile
 import time
 
 import numpy as np
+from side_by_side import source_tree
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_BANDAI = ROOT.parent / 'shared' / 'motions' / 'bandai'
 #: The last commit of src/simxr_data before the generation speed-ups.
 BEFORE = 'a0f8418'
-#: Python packages taken from a revision (everything generation runs through).
-PACKAGES = ('simxr_data', 'simxr_sensors', 'simxr_sim')
 
 
 def child(spec: dict) -> None:
@@ -64,19 +63,6 @@ def child(spec: dict) -> None:
     print(json.dumps({'frames': manifest['frames'], 'wall': wall, 'cpu': cpu,
                       'sequences': len(manifest['sequences']),
                       'package': str(Path(simxr_data.__file__).parent)}))
-
-
-def source_of(rev: str, tmp: Path) -> list[Path]:
-    """Return the folders to put first on PYTHONPATH for a revision (or the working tree)."""
-    if rev == 'worktree':
-        return [ROOT / 'src' / p for p in PACKAGES]
-    dest = tmp / f'rev_{rev}'
-    dest.mkdir()
-    archive = subprocess.run(['git', '-C', str(ROOT), 'archive', rev]
-                             + [f'src/{p}/{p}' for p in PACKAGES],
-                             check=True, capture_output=True).stdout
-    subprocess.run(['tar', '-x', '-C', str(dest)], input=archive, check=True)
-    return [dest / 'src' / p for p in PACKAGES]
 
 
 def import_bandai(folder: Path, count: int, tmp: Path) -> list[str]:
@@ -134,7 +120,7 @@ def main() -> int:
         for rev in revs:
             name, *assignments = rev.split('+')
             envs[rev] = dict(a.split('=', 1) for a in assignments)
-            trees[name] = trees.get(name) or source_of(name, tmp)
+            trees[name] = trees.get(name) or source_tree(name, tmp)
             sources[rev] = trees[name]
         results: dict[str, list[dict]] = {rev: [] for rev in revs}
         for r in range(args.rounds):

@@ -31,20 +31,16 @@ default to 12 procedural clips; pass Bandai clips as
 """
 
 import argparse
-import json
-import os
 from pathlib import Path
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
 
 import numpy as np
+from side_by_side import source_tree, TreeProcess
 
 DEFAULT_MOTIONS = tuple(f'procedural:{k}:10:{s}' for k in
                         ('stand', 'walk', 'turn', 'wave', 'squat', 'step') for s in (0, 1))
-REPO = Path(__file__).resolve().parents[1]
 
 # The child measures one code tree; it uses only APIs that the old tree has too.
 _CHILD = r"""
@@ -123,42 +119,6 @@ def _parse_variant(text: str) -> tuple[str, list[str]]:
     return label, [s for s in sets.split(',') if s]
 
 
-def _export(rev: str, into: Path) -> list[str]:
-    """Write ``src/`` of git revision ``rev`` under ``into``; return its package folders."""
-    archive = subprocess.run(['git', '-C', str(REPO), 'archive', rev, 'src'],
-                             capture_output=True, check=True).stdout
-    subprocess.run(['tar', '-x', '-C', str(into)], input=archive, check=True)
-    return sorted(str(p) for p in (into / 'src').iterdir() if (p / p.name).is_dir())
-
-
-class _Child:
-    """One measured code tree in its own process, driven round by round."""
-
-    def __init__(self, script: Path, pythonpath: list[str], args: dict) -> None:
-        env = dict(os.environ)
-        env['PYTHONPATH'] = os.pathsep.join(pythonpath + [env.get('PYTHONPATH', '')])
-        self.proc = subprocess.Popen([sys.executable, str(script), json.dumps(args)],
-                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                     text=True, env=env, cwd=str(REPO))
-        self._read()
-
-    def _read(self) -> dict:
-        line = self.proc.stdout.readline()
-        if not line:
-            raise SystemExit(f'a benchmark child exited with {self.proc.wait()}')
-        return json.loads(line)
-
-    def run(self, ticks: int) -> dict:
-        self.proc.stdin.write(json.dumps({'ticks': ticks}) + '\n')
-        self.proc.stdin.flush()
-        return self._read()
-
-    def close(self) -> None:
-        self.proc.stdin.write(json.dumps({'ticks': 0}) + '\n')
-        self.proc.stdin.flush()
-        self.proc.wait(timeout=60)
-
-
 def bench_throughput(args: argparse.Namespace) -> None:
     """Interleaved rounds of the rollout loop: before (git rev) and after (working tree)."""
     motions = _motions(args)
@@ -166,18 +126,15 @@ def bench_throughput(args: argparse.Namespace) -> None:
         tmp_path = Path(tmp)
         script = tmp_path / 'child.py'
         script.write_text(_CHILD)
-        before = tmp_path / 'before'
-        before.mkdir()
-        trees = {'before': _export(args.before, before),
-                 'after': [str(p) for p in sorted((REPO / 'src').iterdir())
-                           if (p / p.name).is_dir()]}
+        trees = {'before': source_tree(args.before, tmp_path),
+                 'after': source_tree('worktree', tmp_path)}
         rows = [(f'before ({args.before})', 'before', []), ('after', 'after', [])]
         rows += [(label, 'after', sets) for label, sets in map(_parse_variant, args.variant)]
         print(f'{len(motions)} motions; rounds of {args.ticks} ticks x {args.rounds} '
               '(first dropped), interleaved')
         for n in args.envs:
-            children = [_Child(script, trees[tree], {'envs': n, 'motions': motions,
-                                                     'set': sets})
+            children = [TreeProcess(script, trees[tree],
+                                    {'envs': n, 'motions': motions, 'set': sets})
                         for _, tree, sets in rows]
             results = [{'tick': [], 'policy': [], 'physics': [], 'diverged': 0} for _ in rows]
             try:

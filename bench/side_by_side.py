@@ -1,21 +1,83 @@
 """
-Training runs side by side at equal wall time: start them together, wait, compare curves.
+Runs side by side: code trees of two revisions, and training runs at equal wall time.
 
-Shared by ``bench_imitator_algos.py`` (PPO against SuperTrack) and
-``bench_student_finetune.py`` (cached encoder features against end-to-end fine-tuning).
-Runs started together share whatever else loads the machine alike; each run's own
-``max_wall_minutes`` ends it, so both get the same wall time.
+``source_tree`` exports the packages of a git revision, so a benchmark can run the code of
+before and after a change in two processes at once (``bench_env_throughput.py``,
+``bench_dataset_generate.py``, ``bench_sim_outputs.py``). ``run_together`` and ``compare``
+start training runs together, wait, and compare their curves (``bench_imitator_algos.py``:
+PPO against SuperTrack, ``bench_student_finetune.py``: cached encoder features against
+end-to-end fine-tuning). Runs started together share whatever else loads the machine alike;
+each run's own ``max_wall_minutes`` ends it, so both get the same wall time.
 """
 
 import json
+import os
 from pathlib import Path
 import subprocess
+import sys
 
 import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
+REPO = Path(__file__).resolve().parents[1]
+
 COLORS = ('tab:blue', 'tab:red', 'tab:green', 'tab:orange')
+
+
+def source_tree(rev: str, into: Path) -> list[Path]:
+    """
+    Return the package folders (``src/<package>``) of git revision ``rev``.
+
+    ``worktree`` is the working tree itself; any other revision is exported (``git archive``)
+    under ``into``. Put the folders first on PYTHONPATH to run that revision's code.
+    """
+    if rev == 'worktree':
+        root = REPO
+    else:
+        root = into / f'rev_{rev}'
+        root.mkdir(parents=True)
+        archive = subprocess.run(['git', '-C', str(REPO), 'archive', rev, 'src'],
+                                 capture_output=True, check=True).stdout
+        subprocess.run(['tar', '-x', '-C', str(root)], input=archive, check=True)
+    return sorted(p for p in (root / 'src').iterdir() if (p / p.name).is_dir())
+
+
+class TreeProcess:
+    """
+    A benchmark child running one code tree, driven round by round over its stdin.
+
+    ``script`` is started with ``args`` (JSON) and the ``tree``'s packages first on
+    PYTHONPATH; it prints one JSON line when ready, then answers each ``{"ticks": N}`` line
+    with one JSON line of measurements, and exits on ``{"ticks": 0}``.
+    """
+
+    def __init__(self, script: Path, tree: list[Path], args: dict) -> None:
+        env = dict(os.environ)
+        paths = [str(p) for p in tree] + [env.get('PYTHONPATH', '')]
+        env['PYTHONPATH'] = os.pathsep.join(paths)
+        self.proc = subprocess.Popen([sys.executable, str(script), json.dumps(args)],
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     text=True, env=env, cwd=str(REPO))
+        self._read()
+
+    def _read(self) -> dict:
+        line = self.proc.stdout.readline()
+        if not line:
+            raise SystemExit(f'a benchmark child exited with {self.proc.wait()}')
+        return json.loads(line)
+
+    def run(self, ticks: int) -> dict:
+        """Ask for one round of ``ticks``; return its measurements."""
+        self.proc.stdin.write(json.dumps({'ticks': ticks}) + '\n')
+        self.proc.stdin.flush()
+        return self._read()
+
+    def close(self) -> None:
+        """End the child."""
+        self.proc.stdin.write(json.dumps({'ticks': 0}) + '\n')
+        self.proc.stdin.flush()
+        self.proc.wait(timeout=60)
 
 
 def run_together(commands: dict[str, list[str]], out: Path) -> dict[str, int]:

@@ -11,6 +11,7 @@ arguments:
   rig: {default: quest2, choices: [quest2, aria], description: the headset rig}
   motion: {default: 'procedural:stand:3600', description: 'the start pose (its first frame)'}
   report_dir: {default: '', description: 'where results.json is written at Ctrl-C'}
+  visuals: {default: false, type: bool, description: 'also publish the avatar on /tf, /joint_states and avatar_markers (RViz); simxr viz needs none of them'}
 nodes:
   - name: headset_ingest
     package: simxr_sensors
@@ -22,7 +23,8 @@ nodes:
     executable: sim_node
     parameters:
       - sim.yaml
-      - {motions: ['$(arg motion)'], mode: realtime, loop_reference: false}
+      - {motions: ['$(arg motion)'], mode: realtime, loop_reference: false,
+         publish_tf: $(arg visuals), publish_markers: $(arg visuals)}
   - name: student
     package: simxr_policy
     executable: student_node

@@ -13,6 +13,7 @@ arguments:
   frames: {default: 0, type: int, description: "frames to play (the bag's); 0: until Ctrl-C"}
   report_dir: {default: '', description: 'where results.json is written at the end'}
   window: {default: 4, type: int, description: 'frames the player sends ahead of the sim (1-6; the figures do not change)'}
+  visuals: {default: false, type: bool, description: 'also publish the avatar on /tf, /joint_states and avatar_markers (RViz); simxr viz needs none of them'}
 # Every absolute name the nodes and the bag use, made relative: the same at /, and private to
 # the graph's namespace when it has one (simxr eval bags --graph runs each bag in its own).
 remappings: {/tf: tf, /tf_static: tf_static, /clock: clock, /joint_states: joint_states,
@@ -54,7 +55,8 @@ nodes:
     executable: sim_node
     parameters:
       - sim.yaml
-      - {motions: ['$(arg motion)'], mode: lockstep, loop_reference: false}
+      - {motions: ['$(arg motion)'], mode: lockstep, loop_reference: false,
+         publish_tf: $(arg visuals), publish_markers: $(arg visuals)}
     # Tick 0 waits for the student (its acks: loaded) and the evaluation (its results), so
     # that a slow start neither trips the evaluation's idle stop nor loses a state.
     wait_for: [bag_player/ack, episode_result]

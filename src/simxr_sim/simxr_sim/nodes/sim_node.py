@@ -51,6 +51,9 @@ class SimNodeConfig:
         frame_id: the world frame of states, poses, /tf and markers.
         publish_clock: publish /clock with the simulated time and stamp with it.
         publish_markers: publish the avatar as a stick figure on ``avatar_markers``.
+        publish_tf: publish the bodies on /tf and the hinges on /joint_states (for RViz-style
+            viewers; nothing in the project reads them: an evaluation graph turns them off,
+            about a fifth of the node's CPU per tick).
         lockstep_resend_s: lockstep: re-send the state when no command answered it for this
             long (s), so that a policy that joined late or lost a message resumes the loop
             instead of deadlocking; <= 0: never.
@@ -69,6 +72,7 @@ class SimNodeConfig:
     frame_id: str = 'world'
     publish_clock: bool = True
     publish_markers: bool = True
+    publish_tf: bool = True
     lockstep_resend_s: float = 0.5
     motions: tuple[str, ...] = ('procedural:walk',)
     lockstep_max_rate_hz: float = 0.0
@@ -247,8 +251,9 @@ class SimNode(Node):
             stamp=stamp, frame_id=frame_id, motion_name=track.name, frame=frame,
             body_pos=track.body_pos[frame], body_quat=track.body_quat[frame],
             lin_vel=track.body_lin_vel[frame], ang_vel=track.body_ang_vel[frame]))
-        self.joint_pub.publish(convert.joint_state_msg(state, stamp))
-        self.tf.send(convert.body_transforms(state, stamp, frame_id))
+        if self.node_config.publish_tf:
+            self.joint_pub.publish(convert.joint_state_msg(state, stamp))
+            self.tf.send(convert.body_transforms(state, stamp, frame_id))
         if self.node_config.publish_markers:
             self.marker_pub.publish(convert.avatar_markers(state, stamp, frame_id, loop.fallen))
 
