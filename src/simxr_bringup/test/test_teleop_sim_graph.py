@@ -85,7 +85,7 @@ def test_the_imitator_avatar_stays_up_and_the_robot_tracks_without_flipping(
         assert graph.running, graph.exits
     ticks = [s[0] for s in played]
     assert ticks[-1] >= clip_frames + HELD_TICKS and not any(s[1] for s in played)
-    assert min(s[2] for s in probe.states) > 1.2          # the head stays at standing height
+    assert min(s[2] for s in played) > 1.2                # the head stays at standing height
     # One ramp-in (activation, maybe after a start-up hold), then no hold and no ramp-in but
     # the deadman's own: on a loaded machine the avatar's states can pause longer than the
     # deadman timeout, or the bridge itself be starved (its stalled cycles), and holding then
