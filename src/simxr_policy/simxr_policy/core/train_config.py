@@ -58,7 +58,7 @@ class TrainConfig:
             advantages of an untrained critic undoes a trained actor (measured: KL 1.5 and
             85% clipped at the first update of stage 2 without it). Ignored without
             ``init_from`` and on resume past them.
-        algo: 'ppo' (this module's loop) or 'supertrack' (a learned world model and the
+        algo: 'ppo' (``core/train.py``) or 'supertrack' (a learned world model and the
             policy optimized through it, ``core/train_supertrack.py``).
         env, ppo, network, sampler, supertrack: the components' settings (``ppo`` is read
             by PPO only, ``supertrack`` by SuperTrack only).
