@@ -5,7 +5,7 @@ from simxr_msgs.msg import HumanoidState
 from simxr_policy.errors import PolicyInputError
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.humanoid.accessors import HumanoidStateArrays
-from simxr_sim.nodes.convert import body_arrays
+from simxr_sim.nodes.convert import body_arrays, twist_arrays
 
 
 def state_arrays(msg: HumanoidState) -> HumanoidStateArrays:
@@ -14,8 +14,7 @@ def state_arrays(msg: HumanoidState) -> HumanoidStateArrays:
         raise PolicyInputError('HumanoidState.body_names are not the 24 SMPL bodies in SMPL '
                                'order; publish states from simxr_sim')
     pos, quat = body_arrays(msg.body_poses)
-    lin = np.array([[t.linear.x, t.linear.y, t.linear.z] for t in msg.body_velocities])
-    ang = np.array([[t.angular.x, t.angular.y, t.angular.z] for t in msg.body_velocities])
+    lin, ang = twist_arrays(msg.body_velocities)
     joint_pos = np.asarray(msg.joint_positions, dtype=np.float64)
     joint_vel = np.asarray(msg.joint_velocities, dtype=np.float64)
     if lin.shape != (smpl.NUM_BODIES, 3) or joint_pos.shape != (smpl.NUM_DOF,) or \

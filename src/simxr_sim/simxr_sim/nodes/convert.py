@@ -80,6 +80,13 @@ def body_arrays(body_poses: Sequence[Pose]) -> tuple[np.ndarray, np.ndarray]:
     return pos.reshape(-1, 3), quat.reshape(-1, 4)
 
 
+def twist_arrays(body_velocities: Sequence[Twist]) -> tuple[np.ndarray, np.ndarray]:
+    """Return (N, 3) linear and (N, 3) angular velocities of a list of twists."""
+    lin = np.array([(t.linear.x, t.linear.y, t.linear.z) for t in body_velocities], float)
+    ang = np.array([(t.angular.x, t.angular.y, t.angular.z) for t in body_velocities], float)
+    return lin.reshape(-1, 3), ang.reshape(-1, 3)
+
+
 def reference_pose_msg(*, stamp: Time, frame_id: str, motion_name: str, frame: int,
                        body_pos: np.ndarray, body_quat: np.ndarray, lin_vel: np.ndarray,
                        ang_vel: np.ndarray) -> ReferencePose:
