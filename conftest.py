@@ -52,13 +52,18 @@ class Spinner:
         from rclpy.executors import SingleThreadedExecutor
         self.executor = SingleThreadedExecutor(context=context)
         self._nodes = []
+        self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
+        # Our own loop, not executor.spin(): close() ends it before the executor is shut
+        # down, because Jazzy's shutdown() destroys its guard condition without waiting for
+        # a spin in progress (which then fails on the destroyed handle).
         from rclpy.executors import ExternalShutdownException
         with contextlib.suppress(ExternalShutdownException):
-            self.executor.spin()
+            while not self._stop.is_set() and self.executor.context.ok():
+                self.executor.spin_once(timeout_sec=0.05)
 
     def add(self, node):
         """Spin ``node`` from now on; return it."""
@@ -68,8 +73,9 @@ class Spinner:
 
     def close(self) -> None:
         """Stop spinning, wait for the spin thread, then destroy every node added."""
+        self._stop.set()
+        self._thread.join(timeout=10.0)  # no callback may run on a node being destroyed
         self.executor.shutdown(timeout_sec=5.0)
-        self._thread.join(timeout=5.0)  # no callback may run on a node being destroyed
         for node in self._nodes:
             node.destroy_node()
 

@@ -39,10 +39,12 @@ nodes:
     parameters:
       - {uri: $(arg bag), lockstep: true, lockstep_ack_topic: /bag_player/ack,
          lockstep_ack_type: std_msgs/msg/UInt64,
-         lockstep_wait_regex: '^/headset/.*image_raw$|^/headset/pose$',
+         lockstep_wait_regex: '^/headset/.*image_raw$',
+         lockstep_wait_subscribers: ['/headset/pose=2', '/reference_pose=1'],
          lockstep_pace_topic: /reference_pose}
     required: false
-    # The ingestion and the evaluation listen before the first frame goes.
+    # The ingestion and the evaluation listen before the first frame goes, and the frames
+    # wait until their readers matched: the headset pose has two (ingestion, evaluation).
     wait_for: [headset_observation, episode_result]
   - name: headset_ingest
     package: simxr_sensors

@@ -25,7 +25,7 @@ import numpy as np
 from simxr_bringup.core import demo_report
 from simxr_bringup.core.clips import DEMO_CLIP, resolve_clip
 from simxr_bringup.errors import BringupError
-from simxr_bringup.eval_graph import RIG_GRAPHS
+from simxr_bringup.eval_graph import RIG_GRAPHS, run_bag
 from simxr_eval.core.criteria import headset_on_head
 
 OFFLINE = ('imitator', 'pd_baseline')
@@ -45,19 +45,11 @@ def render_bag(clip: Path, rig: str, cache: Path) -> Path:
 
 def run_graph(rig: str, bag: Path, clip: Path, policy: str, frames: int, out: Path) -> None:
     """Run the rig's eval graph on ``bag`` until the evaluation has every frame."""
-    from simxr_bringup.graph import Graph
-    args = {'bag': str(bag), 'motion': str(clip), 'policy': policy, 'rig': rig,
-            'frames': frames, 'report_dir': str(out)}
     print(f'demo: {RIG_GRAPHS[rig]} graph (lockstep): bag player -> headset ingestion -> '
-          f'student {policy} <-> sim -> evaluation, {frames} frames', flush=True)
+          f'student {policy} <-> sim -> evaluation, {frames} frames; its output: '
+          f'{out / "graph.log"}', flush=True)
     start = time.monotonic()
-    with Graph(RIG_GRAPHS[rig], args=args, output=None) as graph:
-        while graph.running:
-            time.sleep(0.5)
-        bad = {name: code for name, code in graph.exits if code}
-    if bad:
-        raise BringupError(f'the graph ended badly: {bad}; run `simxr launch '
-                           f'{RIG_GRAPHS[rig]}` with the same arguments to see its output')
+    run_bag(rig, bag, str(clip.resolve()), policy, frames, out)
     print(f'demo: graph done in {time.monotonic() - start:.0f} s', flush=True)
 
 
@@ -88,8 +80,8 @@ def run(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             print('demo: interrupted; reporting what was scored', file=sys.stderr)
         if not (out / 'results.json').is_file():
-            raise BringupError('the evaluation wrote no results; see `simxr launch '
-                               f"{RIG_GRAPHS[args.rig]}` for the graph's output")
+            raise BringupError('the evaluation wrote no results; the output of the graph is '
+                               f'in {out / "graph.log"}')
         results = json.loads((out / 'results.json').read_text())
         with np.load(out / 'trajectories.npz') as z:
             trajectory = {k[:-2]: z[k] for k in z.files if k.endswith('_0')}

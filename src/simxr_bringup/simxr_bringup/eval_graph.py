@@ -92,8 +92,14 @@ def evaluate_bags_graph(paths: Sequence[Path], policy_name: str, out: Path, spli
 
 
 def run_bag(rig: str, bag: Path, motion: str, policy: str, frames: int, folder: Path,
-            namespace: str) -> list:
-    """Run one bag through the rig's graph in ``namespace``; return its scored episode."""
+            namespace: Optional[str] = None) -> list:
+    """
+    Run one bag through the rig's graph in ``namespace``; return its scored episode.
+
+    The graph's output goes to ``folder/graph.log``; every way the graph can end without
+    one whole episode (a node's topics not up in time, a node ending badly, frames missing)
+    raises ``BringupError`` naming the log.
+    """
     from simxr_bringup.graph import Graph
     folder.mkdir(parents=True, exist_ok=True)
     (folder / 'episodes.npz').unlink(missing_ok=True)
@@ -105,13 +111,18 @@ def run_bag(rig: str, bag: Path, motion: str, policy: str, frames: int, folder: 
         while graph.running:
             time.sleep(_POLL_S)
         bad = {name: code for name, code in graph.exits if code}
+        failure = graph.failure
+    name = RIG_GRAPHS[rig]
+    if failure:
+        raise BringupError(f'the {name} graph of {bag} did not come up: {failure}; its output '
+                           f'is in {log}')
     if bad or not (folder / 'episodes.npz').is_file():
-        raise BringupError(f'the {RIG_GRAPHS[rig]} graph of {bag} ended '
+        raise BringupError(f'the {name} graph of {bag} ended '
                            f'{"badly: " + str(bad) if bad else "without a result"}; its '
                            f'output is in {log}')
     episodes = load_episodes(folder / 'episodes.npz')
     if len(episodes) != 1 or episodes[0].frames != frames:
-        raise BringupError(f'the {RIG_GRAPHS[rig]} graph of {bag} scored '
+        raise BringupError(f'the {name} graph of {bag} scored '
                            f'{[e.frames for e in episodes]} frames, not one episode of {frames}; '
                            f'its output is in {log}')
     return episodes

@@ -117,6 +117,11 @@ class Graph:
         return list(self._launcher.exits) if self._launcher is not None else []
 
     @property
+    def failure(self) -> Optional[str]:
+        """Why the graph failed to come up (a node's topics timed out: one line), or None."""
+        return self._launcher.failure if self._launcher is not None else None
+
+    @property
     def processes(self) -> dict:
         """Node processes started so far, by node name (``subprocess.Popen``)."""
         return dict(self._launcher.processes) if self._launcher is not None else {}

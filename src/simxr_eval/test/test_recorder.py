@@ -60,3 +60,4 @@ def test_nothing_to_compare_with_scores_nothing():
     rec = EpisodeRecorder()
     rec.add_state('x', 0, _pose(0.0), QUAT)
     assert rec.finish() is None and rec.results == []
+    assert len(rec.unscored) == 1 and '1 frames have no ground truth' in rec.unscored[0]

@@ -58,6 +58,8 @@ def _add_play(sub: Any) -> None:
                       help='one credit releases messages up to the next one on this topic')
     play.add_argument('--lockstep-wait-regex', default='',
                       help='hold messages until the matching topics have matched subscribers')
+    play.add_argument('--lockstep-wait-subscribers', nargs='+', default=[], metavar='TOPIC=N',
+                      help='hold messages until each TOPIC has N matched subscribers')
     play.set_defaults(run=_play)
 
 
@@ -75,6 +77,7 @@ def player_parameters(args: argparse.Namespace) -> List[Any]:
         'lockstep': args.lockstep, 'lockstep_ack_topic': args.lockstep_ack_topic,
         'lockstep_ack_type': args.lockstep_ack_type,
         'lockstep_wait_regex': args.lockstep_wait_regex,
+        'lockstep_wait_subscribers': list(args.lockstep_wait_subscribers),
         'lockstep_pace_topic': args.lockstep_pace_topic,
     }
     return [Parameter(name, Parameter.Type.STRING_ARRAY, value) if isinstance(value, list)

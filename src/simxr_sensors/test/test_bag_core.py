@@ -2,7 +2,8 @@
 
 import pytest
 from simxr_sensors.core.bag import (adapt_offer, adapt_request, BagSource, format_info,
-                                    parse_remaps, PlayerConfig, QosSpec, RecorderConfig)
+                                    parse_remaps, parse_wait_subscribers, PlayerConfig, QosSpec,
+                                    RecorderConfig)
 from simxr_sensors.core.bag.clock import PlaybackClock
 from simxr_sensors.core.bag.msgdefs import definition_and_hash, jazzy_typestore
 from simxr_sensors.core.bag.qos import from_rosbags, to_rosbags
@@ -72,6 +73,22 @@ def test_config_checks_say_what_to_fix():
     assert parse_remaps(['/a:=/x', ' /b := /y ']) == (('/a', '/x'), ('/b', '/y'))
     with pytest.raises(BagConfigError, match='old_topic:=new_topic'):
         parse_remaps(['/a=/x'])
+
+
+def test_lockstep_waits_for_the_readers_each_topic_has():
+    counts = parse_wait_subscribers(['/headset/pose=2', ' /reference_pose = 1'])
+    assert counts == (('/headset/pose', 2), ('/reference_pose', 1))
+    config = PlayerConfig(uri='x', lockstep_wait_regex='^/headset/',
+                          lockstep_wait_subscribers=counts)
+    topics = ['/headset/cam/image_raw', '/headset/pose', '/reference_pose', '/tf']
+    assert config.subscribers_needed(topics) == {'/headset/cam/image_raw': 1,
+                                                 '/headset/pose': 2, '/reference_pose': 1}
+    assert PlayerConfig(uri='x').subscribers_needed(topics) == {}
+    for bad in (['/a'], ['/a=two'], ['=2']):
+        with pytest.raises(BagConfigError, match='TOPIC=N'):
+            parse_wait_subscribers(bad)
+    with pytest.raises(BagConfigError, match='count >= 1'):
+        PlayerConfig(uri='x', lockstep_wait_subscribers=(('/a', 0),))
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])

@@ -238,6 +238,27 @@ def test_lockstep_holds_frames_until_their_readers_match(test_bag, ros_context, 
     assert [m.data for m, _ in collector.got['/a']] == ['a0', 'a1']
 
 
+def test_lockstep_holds_a_topic_until_all_its_readers_match(test_bag, ros_context, spinner,
+                                                            wait_for):
+    # Two nodes read /a (an ingestion and an evaluation): the first frame waits for both.
+    path, _ = test_bag
+    acker = spinner.add(Node('acker', context=ros_context))
+    ack = acker.create_publisher(UInt64, '/bag_player/ack', 10)
+    player = make_player(ros_context, spinner, uri=str(path), topics=['/a'], lockstep=True,
+                         lockstep_ack_type='std_msgs/msg/UInt64',
+                         lockstep_wait_subscribers=['/a=2'])
+    first = spinner.add(Collector(ros_context, {'/a': (String, RELIABLE)}))
+    wait_for(lambda: player._pubs['/a'].get_subscription_count() >= 1, message='one reader')
+    wait_for(lambda: ack.get_subscription_count() >= 1, message='ack subscriber')
+    ack.publish(UInt64(data=1))
+    wait_for(lambda: player.engine.credits == 1, message='credit kept')
+    assert player.engine.published == 0      # one of two readers: still held
+    second = spinner.add(Collector(ros_context, {'/a': (String, RELIABLE)}))
+    wait_for(lambda: len(first.got['/a']) == 1 and len(second.got['/a']) == 1,
+             message='the first frame reaches both readers')
+    assert first.got['/a'][0][0].data == second.got['/a'][0][0].data == 'a0'
+
+
 def test_bad_bags_fail_with_clear_errors(tmp_path, ros_context):
     with pytest.raises(BagNotFoundError, match='does not exist'):
         BagPlayerNode(context=ros_context,

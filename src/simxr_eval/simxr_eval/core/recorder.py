@@ -46,6 +46,8 @@ class EpisodeRecorder:
         self.results: list[EpisodeResult] = []
         #: per scored episode: frames, body positions and orientations, hinges (for videos)
         self.trajectories: list[dict[str, np.ndarray]] = []
+        #: one line per episode that could not be scored (what was missing), in order
+        self.unscored: list[str] = []
 
     def add_reference(self, frame: int, stamp_ns: int, body_pos: np.ndarray) -> None:
         """Add a ground-truth pose (24, 3) of ``frame``, stamped ``stamp_ns``."""
@@ -119,7 +121,12 @@ class EpisodeRecorder:
             # No ground truth and no stamps to align by: arrival order (lockstep graphs).
             headset = np.stack([p for _, p in self._headset_queue[:len(frames)]])
         if ref is None and headset is None:
-            return None   # nothing to compare with: nothing to score
+            missing = sum(f not in self._ref for f in frames)
+            self.unscored.append(
+                f'episode {ep.motion} ({len(frames)} frames) not scored: {missing} frames have '
+                'no ground truth (/reference_pose) and no headset pose matched them; were '
+                'they published before the evaluation subscribed?')
+            return None
         sim_head = None
         if headset is not None and all(h is not None for h in ep.sim_head):
             sim_head = np.stack(ep.sim_head)

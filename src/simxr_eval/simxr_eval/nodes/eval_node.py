@@ -63,6 +63,7 @@ class EvalNode(Node):
         self.last_tick = -1
         self.complete = False
         self.last_state_s = None
+        self.reported_unscored = 0
 
     def _on_state(self, msg: HumanoidState) -> None:
         if msg.tick == self.last_tick:
@@ -76,6 +77,7 @@ class EvalNode(Node):
                                        np.asarray(msg.joint_positions, dtype=np.float64))
         if done is not None:
             self._publish(done)
+        self._report_unscored()
         if self.config.expected_frames and \
                 self.recorder.frames_recorded >= self.config.expected_frames:
             self.complete = True   # the run loop ends; finish() scores and reports
@@ -103,6 +105,11 @@ class EvalNode(Node):
         self.get_logger().info(f'episode {result.name}: success {result.success}, '
                                f'{result.frames} frames, G-MPJPE {f.g_mpjpe_mm:.1f} mm')
 
+    def _report_unscored(self) -> None:
+        while len(self.recorder.unscored) > self.reported_unscored:
+            self.get_logger().warning(self.recorder.unscored[self.reported_unscored])
+            self.reported_unscored += 1
+
     def _diagnostics(self) -> None:
         idle = self.config.idle_stop_s
         if idle > 0 and self.last_state_s is not None and \
@@ -112,6 +119,7 @@ class EvalNode(Node):
             self.complete = True
         values = {'episodes': len(self.recorder.results),
                   'frames_running': self.recorder.frames_recorded,
+                  'episodes_unscored': len(self.recorder.unscored),
                   'callback_errors': self.guard.errors}
         if self.recorder.results:
             values.update({k: round(float(v), 4) for k, v in
@@ -126,6 +134,7 @@ class EvalNode(Node):
         result = self.recorder.finish()
         if result is not None:
             self._publish(result)
+        self._report_unscored()
         if self.config.report_dir and self.recorder.results:
             folder = Path(self.config.report_dir)
             write_results(self.recorder.results, folder,

@@ -19,12 +19,12 @@ An integer ack type (std_msgs/UInt64, ...) is cumulative: `data` is the number o
 all since the start, so the consumer can repeat it until the frame comes (an ack sent before
 the player's subscription matched is not lost, and a repeat never releases a frame twice).
 With `lockstep_wait_regex`, nothing leaves before every played topic it matches has a matched
-subscriber: a frame published before its reader matched would be lost to it, and the
-lockstep would wait for it forever.
+subscriber, and `lockstep_wait_subscribers` (`TOPIC=N`) raises that to N for a topic several
+nodes read: a frame published before its reader matched would be lost to it, and the
+lockstep would wait for it forever (or an evaluation would miss its first frames).
 """
 
 import importlib
-import re
 import sys
 import threading
 import time
@@ -41,7 +41,8 @@ from simxr_ros.params import declare_value
 from simxr_ros.runtime import exit_process, run_node, USAGE_STATUS
 from simxr_ros.stamps import stamp_msg, stamp_ns
 from simxr_sensors.core.bag import (adapt_offer, BagSource, CUMULATIVE_ACK_TYPES, parse_remaps,
-                                    PlaybackEngine, PlayerConfig, QosSpec)
+                                    parse_wait_subscribers, PlaybackEngine, PlayerConfig,
+                                    QosSpec)
 from simxr_sensors.errors import BagConfigError, BagError, MessageTypeError
 from std_msgs.msg import Header
 from std_srvs.srv import SetBool, Trigger
@@ -75,6 +76,9 @@ PLAYER_PARAMETERS: Dict[str, Any] = {
     'lockstep_pace_topic': ('', 'recorded topic ending one credit; empty: one per message'),
     'lockstep_wait_regex': ('', 'lockstep: hold messages until the matching topics have '
                             'matched subscribers'),
+    'lockstep_wait_subscribers': (Parameter.Type.STRING_ARRAY,
+                                  'lockstep: TOPIC=N entries, topics that hold the replay '
+                                  'until N subscribers matched'),
     'wait_for_acked_timeout': (1.0, 'wall s to wait at the end for reliable subscribers'),
 }
 
@@ -182,6 +186,8 @@ class BagPlayerNode(Node):
             lockstep_ack_type=values['lockstep_ack_type'],
             lockstep_pace_topic=values['lockstep_pace_topic'],
             lockstep_wait_regex=values['lockstep_wait_regex'],
+            lockstep_wait_subscribers=parse_wait_subscribers(
+                values['lockstep_wait_subscribers'] or ()),
             wait_for_acked_timeout=float(values['wait_for_acked_timeout']))
 
     def _setup(self) -> None:
@@ -215,28 +221,29 @@ class BagPlayerNode(Node):
             self.create_timer(1.0 / cfg.clock_hz, self._publish_clock)
         if cfg.lockstep:
             self._subscribe_acks(cfg)
-            self._hold_until_matched(cfg.lockstep_wait_regex)
+            self._hold_until_matched(cfg.subscribers_needed(self.topics))
         self._create_services()
         self.add_on_set_parameters_callback(self._on_parameters)
         self.done = self.engine.finished
 
-    def _hold_until_matched(self, pattern: str) -> None:
-        """Lockstep: hold messages until the topics matching ``pattern`` have subscribers."""
-        waiting = [t for t in self.topics if pattern and re.search(pattern, t)]
-        if not waiting:
+    def _hold_until_matched(self, needed: Dict[str, int]) -> None:
+        """Lockstep: hold messages until each topic of ``needed`` has that many subscribers."""
+        if not needed:
             return
         self.engine.hold(True)
         started = time.monotonic()
 
         def check() -> None:
-            unmatched = [t for t in waiting if self._pubs[t].get_subscription_count() < 1]
+            unmatched = [f'{t} ({self._pubs[t].get_subscription_count()} of {n})'
+                         for t, n in needed.items() if self._pubs[t].get_subscription_count() < n]
             if not unmatched:
                 self.engine.hold(False)
                 timer.cancel()
             elif time.monotonic() - started > _MATCH_WARN_S:
                 self.get_logger().warning(
                     f'lockstep: holding the replay until {", ".join(unmatched)} have '
-                    'subscribers (lockstep_wait_regex)', throttle_duration_sec=5.0)
+                    'their subscribers (lockstep_wait_regex, lockstep_wait_subscribers)',
+                    throttle_duration_sec=5.0)
         timer = self.create_timer(0.05, check)
 
     def _subscribe_acks(self, cfg: PlayerConfig) -> None:

@@ -194,14 +194,16 @@ class HeadsetIngestNode(Node):
         return pre(native)
 
     def on_camera_info(self, index: int, msg: CameraInfo) -> None:
-        """Check a camera's info against the rig (size); count it."""
+        """Check a camera's info against the rig (its size, where native size is required)."""
         name = self.names[index]
         self.stats.camera_infos[name] += 1
-        expected = self.preprocessors[index].raw_size
-        if (msg.width, msg.height) != expected:
-            self._reject(f'{name} camera_info', Rejected(
-                'size', f'camera_info is {msg.width}x{msg.height}, the rig says '
-                f'{expected[0]}x{expected[1]}; is it the right rig?'))
+        if not self.config.validate.require_native_size:
+            return   # images of another size are resized, their info with them
+        try:
+            check_size(msg.width, msg.height, self.preprocessors[index].raw_size,
+                       f'{name} camera_info')
+        except Rejected as exc:
+            self._reject(f'{name} camera_info', exc)
 
     def on_pose(self, msg: PoseStamped) -> None:
         """Validate a headset pose, convert it to REP-103 and hand it on."""

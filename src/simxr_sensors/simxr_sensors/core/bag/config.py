@@ -3,7 +3,7 @@
 from dataclasses import dataclass
 import math
 import re
-from typing import Sequence, Tuple
+from typing import Dict, Sequence, Tuple
 
 from simxr_sensors.errors import BagConfigError
 
@@ -24,6 +24,19 @@ def parse_remaps(rules: Sequence[str]) -> Tuple[Tuple[str, str], ...]:
                 f'remap rule {rule!r} is malformed: write it as old_topic:=new_topic, '
                 'e.g. /camera/image:=/replay/image')
         pairs.append((old.strip(), new.strip()))
+    return tuple(pairs)
+
+
+def parse_wait_subscribers(entries: Sequence[str]) -> Tuple[Tuple[str, int], ...]:
+    """Parse `TOPIC=N` entries (a topic and the matched subscribers it waits for)."""
+    pairs = []
+    for entry in entries:
+        topic, sep, count = entry.rpartition('=')
+        if not sep or not topic.strip() or not count.strip().isdigit():
+            raise BagConfigError(
+                f'lockstep_wait_subscribers entry {entry!r} is malformed: write it as '
+                'TOPIC=N, e.g. /headset/pose=2')
+        pairs.append((topic.strip(), int(count)))
     return tuple(pairs)
 
 
@@ -88,6 +101,11 @@ class PlayerConfig:
     #: has a matched subscriber (frames published before a reader matched are lost to it);
     #: credits granted meanwhile are kept. Empty: no wait.
     lockstep_wait_regex: str = ''
+    #: Lockstep: (recorded topic, count) pairs that hold the replay until the topic has at
+    #: least ``count`` matched subscribers, for a topic that several nodes read (the headset
+    #: pose: the ingestion and the evaluation); given as ``TOPIC=N`` entries on the command
+    #: line and as parameters. A topic here waits whether or not the regex matches it.
+    lockstep_wait_subscribers: Tuple[Tuple[str, int], ...] = ()
     #: Wall seconds to wait, at the end, for reliable subscribers to acknowledge messages.
     wait_for_acked_timeout: float = 1.0
 
@@ -114,6 +132,18 @@ class PlayerConfig:
         _check_regex('regex', self.regex)
         _check_regex('exclude_regex', self.exclude_regex)
         _check_regex('lockstep_wait_regex', self.lockstep_wait_regex)
+        bad = [(t, n) for t, n in self.lockstep_wait_subscribers if not t or n < 1]
+        if bad:
+            raise BagConfigError(f'lockstep_wait_subscribers {bad}: each entry needs a topic '
+                                 'and a count >= 1 (TOPIC=N)')
+
+    def subscribers_needed(self, topics: Sequence[str]) -> Dict[str, int]:
+        """Return the matched subscribers each of ``topics`` waits for in lockstep (0: none)."""
+        counts = dict(self.lockstep_wait_subscribers)
+        pattern = self.lockstep_wait_regex
+        needed = {t: counts.get(t, 1 if pattern and re.search(pattern, t) else 0)
+                  for t in topics}
+        return {t: n for t, n in needed.items() if n > 0}
 
     @property
     def start_offset_ns(self) -> int:
