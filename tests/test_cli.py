@@ -136,7 +136,9 @@ def test_launch_reports_a_node_that_ends_badly(tmp_path, ros_domain, wait_for):
 def test_demo_runs_the_headset_graph_and_writes_its_report(tmp_path, ros_domain):
     # The whole demo (render, graph, video): ~1 min on idle cores, ~3 min beside a training.
     result = _simxr('demo', '--out', str(tmp_path), env=ros_domain, timeout=420.0)
-    assert result.returncode == 0, result.stderr[-2000:]
+    log = tmp_path / 'graph.log'
+    assert result.returncode == 0, result.stderr[-2000:] + (
+        f'\ngraph.log:\n{log.read_text()[-4000:]}' if log.is_file() else '')
     assert 'quest2_eval graph (lockstep)' in result.stdout and 'G-MPJPE' in result.stdout
     report = json.loads((tmp_path / 'report.json').read_text())
     assert report['policy'] == 'quest2' and report['rig'] == 'quest2'
