@@ -126,6 +126,27 @@ def test_read_dataset_gives_views_poses_and_ground_truth(dataset):
     assert len(store) == 24 and store.index(np.array([1]), np.array([99]))[0] == 23
 
 
+def test_the_views_of_a_training_size_bag_are_its_images_as_recorded(dataset):
+    # The aria bags hold upright 120x160 views already; reading them turned them a quarter
+    # more and squashed them (a defect the live, native-size path did not share).
+    from simxr_sensors.core.bag import BagSource
+    from simxr_sensors.core.preprocess import rig_preprocessors
+    rig = dataset_rig(dataset)
+    seq = read_dataset(dataset, (160, 120))[0]
+    masks = [p.mask for p in rig_preprocessors(rig)]
+    bag = next(p for p in (dataset / 'bags').iterdir() if p.name == seq.name)
+    with BagSource(str(bag)) as source:
+        types = {t: m.msgtype for t, m in source.topics.items()}
+        topic = f'/headset/{rig.cameras[0].name}/image_raw'
+        _, _, data = next(iter(source.messages([topic])))
+        msg = source.typestore.deserialize_cdr(data, types[topic])
+    image = np.asarray(msg.data, np.uint8).reshape(msg.height, msg.width).copy()
+    assert image.shape == (160, 120)
+    if masks[0] is not None:
+        image[masks[0]] = 0
+    np.testing.assert_array_equal(seq.views[0, 0], image)
+
+
 def test_lockstep_gate_pairs_tick_k_with_frame_k_plus_1():
     gate = ObservationGate(GateConfig(mode='lockstep'))
     assert gate.take(0.0)[0] is None

@@ -84,3 +84,27 @@ def test_rotation_of_180_and_config_errors(quest2):
         PreprocessConfig(upright='yes')
     with pytest.raises(SensorsError, match='interpolation'):
         PreprocessConfig(interpolation='cubic')
+
+
+def test_a_training_size_view_is_only_masked(aria):
+    # simxr_data's aria bags hold upright 120x160 views: turning them again (and squashing
+    # them into the view's aspect) was a defect; they must come out as they are, masked.
+    native = rig_preprocessors(aria)[0]
+    img = np.random.default_rng(1).integers(1, 256, (480, 640), dtype=np.uint8)
+    view = native(img)
+    again = native.for_raw_size(120, 160)(view)
+    assert np.array_equal(again, view)
+    assert native.for_raw_size(640, 480) is native
+
+
+def test_a_smaller_recording_goes_through_as_it_is(quest2, aria):
+    rng = np.random.default_rng(2)
+    for rig in (quest2, aria):
+        for native in rig_preprocessors(rig):
+            img = rng.integers(0, 256, (480, 640), dtype=np.uint8)
+            half = block_mean(img, 2)                     # a 320x240 recording of it
+            small = native.for_raw_size(320, 240)
+            assert small.quarter_turns == native.quarter_turns
+            assert small.output_model == native.output_model
+            diff = small(half).astype(int) - native(img).astype(int)
+            assert np.abs(diff).max() <= 1                # block means of block means

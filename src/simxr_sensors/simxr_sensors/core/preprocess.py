@@ -12,6 +12,10 @@ Steps, in order, each decided once per camera from the rig:
 4. mask (optional): zero the pixels outside the lens' image circle (``valid_radius_px``),
    so a policy never learns from the black corners' noise.
 
+Images of another size go through ``Preprocessor.for_raw_size``: a training-size view (what
+``simxr_data`` bags hold) is only masked, a smaller or larger recording is cropped and
+resized as it is.
+
 ``output_model`` is the camera as the output views see it (intrinsics after all steps), the
 same model ``simxr_sensors.core.rig`` gives for training images.
 """
@@ -77,6 +81,7 @@ class Preprocessor:
                  fisheye_mask: bool = True, interpolation: str = 'area') -> None:
         """Plan the steps for ``camera`` and precompute the mask."""
         self.camera = camera
+        self._options = (upright, fisheye_mask, interpolation)
         self.size = (int(size[0]), int(size[1]))
         self.quarter_turns = camera.image_rotation_deg // 90 if upright else 0
         self.interpolation = _INTERPOLATION[interpolation]
@@ -104,6 +109,26 @@ class Preprocessor:
     def raw_size(self) -> tuple[int, int]:
         """Return the (width, height) the raw images must have."""
         return (self.camera.width, self.camera.height)
+
+    def for_raw_size(self, width: int, height: int) -> 'Preprocessor':
+        """
+        Return this pipeline for images of another size than the native one.
+
+        An image of the output size is a view already, as ``simxr_data`` renders them at
+        training resolution (turned upright where the rig trains upright): only the mask is
+        applied. Any other size is a smaller or larger recording of the raw image; the steps
+        run on it as it is, not resized to the native size first (for a quarter-size image
+        that enlargement and its block-mean reduction give the same pixels, for 7.6 ms a
+        frame). The output camera and its mask stay this pipeline's, so every size gives
+        views of one camera.
+        """
+        if (width, height) == self.raw_size:
+            return self
+        other = Preprocessor(self.camera.resampled(width, height), self.size, *self._options)
+        if (width, height) == self.size:
+            other.quarter_turns, other.crop = 0, (0, 0, width, height)
+        other.output_model, other.mask = self.output_model, self.mask
+        return other
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
         """Return the policy view (uint8, C-contiguous) of a raw (height, width) image."""

@@ -307,6 +307,14 @@ class RigCamera:
             R=_as_tuple3(self.optical_rotation()), t=tuple(float(v) for v in self.extrinsic.xyz),
             valid_radius_px=self.valid_radius_px)
 
+    def resampled(self, width: int, height: int) -> 'RigCamera':
+        """Return this camera as a recording at ``width`` x ``height`` has it (scaled)."""
+        sx, sy = width / self.width, height / self.height
+        radius = None if self.valid_radius_px is None else self.valid_radius_px * min(sx, sy)
+        return replace(self, width=int(width), height=int(height), fx=self.fx * sx,
+                       fy=self.fy * sy, cx=(self.cx + 0.5) * sx - 0.5,
+                       cy=(self.cy + 0.5) * sy - 0.5, valid_radius_px=radius)
+
     def model(self, size: Optional[tuple[int, int]] = None, upright: bool = False
               ) -> CameraModel:
         """

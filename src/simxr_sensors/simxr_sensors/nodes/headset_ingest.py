@@ -74,6 +74,7 @@ class HeadsetIngestNode(Node):
         self.rig = find_rig(cfg.rig)
         self.convention = get_convention(cfg.pose_convention)
         self.preprocessors = rig_preprocessors(self.rig, cfg.preprocess)
+        self._sized: dict[tuple[int, int, int], Any] = {}
         self.names = list(self.rig.camera_names)
         self.sync = Synchronizer(self.names, cfg.sync)
         self.pose_check = PoseValidator(cfg.validate, 'headset pose')
@@ -179,19 +180,18 @@ class HeadsetIngestNode(Node):
             self._emit(self.sync.add_frame(index, stamp, None, time.monotonic()))
             return
         t1 = time.monotonic()
-        view = pre(mono) if mono.shape[1::-1] == pre.raw_size else \
-            self._resize_foreign(pre, mono)
+        view = self._pipeline(index, mono.shape[1], mono.shape[0])(mono)
         t2 = time.monotonic()
         self.latency.add('decode_validate', t1 - t0)
         self.latency.add('preprocess', t2 - t1)
         self._emit(self.sync.add_frame(index, stamp, view, t0))
 
-    @staticmethod
-    def _resize_foreign(pre: Any, mono: np.ndarray) -> np.ndarray:
-        import cv2
-        native = cv2.resize(np.ascontiguousarray(mono), pre.raw_size,
-                            interpolation=cv2.INTER_AREA)
-        return pre(native)
+    def _pipeline(self, index: int, width: int, height: int) -> Any:
+        """Return the preprocessor of camera ``index`` for images of this size (made once)."""
+        key = (index, width, height)
+        if key not in self._sized:
+            self._sized[key] = self.preprocessors[index].for_raw_size(width, height)
+        return self._sized[key]
 
     def on_camera_info(self, index: int, msg: CameraInfo) -> None:
         """Check a camera's info against the rig (its size, where native size is required)."""
