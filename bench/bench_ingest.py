@@ -4,6 +4,10 @@ Headset ingestion latency per stage, quest2 rig at native resolution (4 x 640x48
 Prints medians (and p99) of:
 - the core stages without ROS, per camera frame: decode + validate, preprocess, synchronize,
   beside a baseline that only copies the image bytes (ratio = stage / baseline);
+- the preprocessing of a training-size bag's views (what ``simxr eval bags --graph`` and the
+  demo feed the node), per camera frame: before, enlarged to the native size and reduced
+  again; now, ``Preprocessor.for_raw_size`` (masked only); with the ratio, and whether the
+  views are equal;
 - the headset_ingest node (its own process) fed at 30 Hz by an in-process publisher: per
   stage and end to end (last input received to observation published) from its
   /diagnostics, and the node process' CPU use.
@@ -68,6 +72,29 @@ def core_stages(rig, frames=300):
             for key, dt in zip(out, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
                 out[key].append(dt)
     return out
+
+
+def bag_view_stages(rig, frames=200):
+    """Time a training-size view's preprocessing, before and now; return (times, equal)."""
+    import cv2
+    rng = np.random.default_rng(2)
+    out = {'before_enlarge_and_reduce': [], 'now_for_raw_size': []}
+    equal = True
+    for pre in rig_preprocessors(rig):
+        sized = pre.for_raw_size(*pre.size)
+        views = [pre(rng.integers(0, 256, (pre.raw_size[1], pre.raw_size[0]), np.uint8))
+                 for _ in range(4)]
+        for k in range(frames):
+            view = views[k % len(views)]
+            t0 = time.perf_counter()
+            before = pre(cv2.resize(view, pre.raw_size, interpolation=cv2.INTER_AREA))
+            t1 = time.perf_counter()
+            now = sized(view)
+            t2 = time.perf_counter()
+            out['before_enlarge_and_reduce'].append(t1 - t0)
+            out['now_for_raw_size'].append(t2 - t1)
+            equal = equal and np.array_equal(before, now)
+    return out, equal
 
 
 class Feeder(Node):
@@ -174,6 +201,14 @@ def main():
     for key, values in stages.items():
         print(f'  {key:28s} {median_ms(values):9.4f} {p99_ms(values):9.4f} '
               f'{statistics.median(values) / base:10.1f}')
+    bag, equal = bag_view_stages(rig)
+    now = statistics.median(bag['now_for_raw_size'])
+    print(f'training-size bag view ({rig.training_size[0]}x{rig.training_size[1]}), per '
+          f'camera frame   median ms    p99 ms   x now')
+    for key, values in bag.items():
+        print(f'  {key:28s} {median_ms(values):9.4f} {p99_ms(values):9.4f} '
+              f'{statistics.median(values) / now:10.1f}')
+    print(f'  views equal: {equal}')
     values, cpu, observations, sent = ros_run(rig, seconds)
     print(f'node at 30 Hz for {seconds:g} s: {sent} frame sets sent, {observations} '
           f'observations, node CPU {cpu:.0f} % of one core')
