@@ -22,8 +22,10 @@ def test_frames_align_by_frame_and_stamp_whatever_the_arrival_order():
     sim = [_pose(0.01 * f) + [0.02, 0, 0] for f in range(6)]
     for f in range(6):                      # headset poses come before the references
         rec.add_headset(1000 + f, ref[f][15] + [0.0, 0.0, 0.05])
+    assert rec.headset_waiting == 6
     for f in reversed(range(6)):
         rec.add_reference(f, 1000 + f, ref[f])
+    assert rec.headset_waiting == 0         # each reference claimed its pose
     for f in range(6):
         assert rec.add_state('clip', f, sim[f], QUAT) is None
     result = rec.finish()

@@ -42,7 +42,10 @@ class EpisodeRecorder:
         self._ref: dict[int, np.ndarray] = {}
         self._ref_stamp_frame: dict[int, int] = {}
         self._headset_by_frame: dict[int, np.ndarray] = {}
-        self._headset_queue: list[tuple[int, np.ndarray]] = []
+        # Headset positions no reference frame has claimed, by stamp, in arrival order: a
+        # dict, so that a reference finds its pose at once (a scan of this queue per
+        # reference grew with the episode, quadratic over a live session).
+        self._unclaimed: dict[int, np.ndarray] = {}
         self.results: list[EpisodeResult] = []
         #: per scored episode: frames, body positions and orientations, hinges (for videos)
         self.trajectories: list[dict[str, np.ndarray]] = []
@@ -53,14 +56,14 @@ class EpisodeRecorder:
         """Add a ground-truth pose (24, 3) of ``frame``, stamped ``stamp_ns``."""
         self._ref[int(frame)] = np.asarray(body_pos, dtype=np.float64)
         self._ref_stamp_frame[int(stamp_ns)] = int(frame)
-        pending = [(s, p) for s, p in self._headset_queue if s == int(stamp_ns)]
-        for s, p in pending:
-            self._headset_by_frame[int(frame)] = p
+        pos = self._unclaimed.pop(int(stamp_ns), None)
+        if pos is not None:
+            self._headset_by_frame[int(frame)] = pos
 
     @property
     def headset_waiting(self) -> int:
         """Headset positions received that no reference frame has claimed yet."""
-        return len(self._headset_queue)
+        return len(self._unclaimed)
 
     def add_headset(self, stamp_ns: int, pos: np.ndarray) -> None:
         """Add a headset position (3,) stamped ``stamp_ns``."""
@@ -69,7 +72,7 @@ class EpisodeRecorder:
         if frame is not None:
             self._headset_by_frame[frame] = pos
         else:
-            self._headset_queue.append((int(stamp_ns), pos))
+            self._unclaimed[int(stamp_ns)] = pos
 
     def add_state(self, motion: str, frame: int, body_pos: np.ndarray,
                   body_quat: np.ndarray, sim_head: Optional[np.ndarray] = None,
@@ -117,9 +120,9 @@ class EpisodeRecorder:
         headset = None
         if all(f in self._headset_by_frame for f in frames):
             headset = np.stack([self._headset_by_frame[f] for f in frames])
-        elif ref is None and len(self._headset_queue) >= len(frames):
+        elif ref is None and len(self._unclaimed) >= len(frames):
             # No ground truth and no stamps to align by: arrival order (lockstep graphs).
-            headset = np.stack([p for _, p in self._headset_queue[:len(frames)]])
+            headset = np.stack(list(self._unclaimed.values())[:len(frames)])
         if ref is None and headset is None:
             missing = sum(f not in self._ref for f in frames)
             self.unscored.append(
@@ -138,5 +141,5 @@ class EpisodeRecorder:
         self.trajectories.append({'frames': np.asarray(frames), 'sim_pos': np.stack(ep.sim_pos),
                                   'sim_quat': np.stack(ep.sim_quat),
                                   'hinges': np.stack(ep.hinges)})
-        self._headset_queue.clear()
+        self._unclaimed.clear()
         return result
