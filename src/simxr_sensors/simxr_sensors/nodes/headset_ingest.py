@@ -28,18 +28,15 @@ statistics and the calibration runs are core modules (``core.twist``, ``core.lat
 from __future__ import annotations
 
 from concurrent.futures import Future
-import threading
 import time
 from typing import Any, Optional
 
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
 from simxr_msgs.msg import HeadsetObservation
-from simxr_msgs.srv import Calibrate
 from simxr_ros import diagnostics
 from simxr_ros.core.guard import CallbackGuard
 from simxr_ros.params import declare_config
@@ -59,6 +56,7 @@ from simxr_sensors.core.twist import TwistEstimator
 from simxr_sensors.core.validate import check_size, image_to_mono, PoseValidator, StampOrder
 from simxr_sensors.errors import CalibrationError, Rejected, SensorsError, TimeJump
 from simxr_sensors.nodes import convert
+from simxr_sensors.nodes.calibrate_service import CalibrateService
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
@@ -130,7 +128,7 @@ class HeadsetIngestNode(Node):
         self._polling = True
         self.create_timer(cfg.diagnostics_period_s, self.guard(self.publish_diagnostics),
                           callback_group=group())
-        self._start_calibrate_service()
+        self._calibrate_service = CalibrateService(self)
         self.create_service(Trigger, '~/clear_calibration', self.guard.locked(
             self.handle_clear_calibration), callback_group=group())
         self.create_service(Trigger, '~/reset', self.guard.locked(self.handle_reset),
@@ -380,62 +378,10 @@ class HeadsetIngestNode(Node):
         self.height_scale = result.height_scale
         self.twist.reset()
 
-    def _start_calibrate_service(self) -> None:
-        """
-        Serve ``~/calibrate`` from a helper node spun on a thread of its own.
-
-        The call waits (seconds) for the wearer to stand still while this node's executor runs
-        the pose callbacks that end it; blocking a thread of its own, it needs no coroutine,
-        which Jazzy's EventsExecutor (``simxr_ros.runtime``) cannot run.
-        """
-        self._calibrate_node = Node(f'_{self.get_name()}_calibrate', context=self.context,
-                                    namespace=self.get_namespace(),
-                                    start_parameter_services=False, enable_rosout=False)
-        self._calibrate_node.create_service(
-            Calibrate, f'{self.get_fully_qualified_name()}/calibrate', self.handle_calibrate)
-        self._calibrate_executor = SingleThreadedExecutor(context=self.context)
-        self._calibrate_executor.add_node(self._calibrate_node)
-        self._calibrate_thread = threading.Thread(target=self._calibrate_executor.spin,
-                                                  name='calibrate service', daemon=True)
-        self._calibrate_thread.start()
-
     def destroy_node(self) -> None:
-        """Stop the calibrate service's thread, then destroy both nodes."""
-        self._calibrate_executor.shutdown(timeout_sec=1.0)
-        self._calibrate_thread.join(timeout=2.0)
-        self._calibrate_node.destroy_node()
+        """Stop the calibrate service's thread, then destroy the node."""
+        self._calibrate_service.close()
         super().destroy_node()
-
-    def handle_calibrate(self, request: Any, response: Any) -> Any:
-        """Wait for a still period, apply and save the calibration (simxr_msgs/Calibrate)."""
-        future: Future = Future()
-        try:
-            with self.guard.lock:
-                self.start_calibration(request.timeout, request.user, request.session,
-                                       request.save, future)
-        except SensorsError as exc:
-            response.success, response.message = False, str(exc)
-            return response
-        outcome = self._wait(future)
-        if outcome is None:
-            response.success, response.message = False, 'the node is shutting down'
-            return response
-        response.success, response.message = outcome.ok, outcome.message
-        response.path = outcome.path
-        if outcome.result is not None:
-            response.floor_offset = outcome.result.floor_offset_m
-            response.height_scale = outcome.result.height_scale
-            response.head_height = outcome.result.wearer_head_height_m
-        return response
-
-    def _wait(self, future: Future) -> Optional[CalibrationOutcome]:
-        """Wait for the outcome; None if the node's context shuts down first."""
-        while self.context.ok():
-            try:
-                return future.result(timeout=0.1)
-            except TimeoutError:
-                continue
-        return None
 
     def handle_clear_calibration(self, request: Any, response: Any) -> Any:
         """Drop the calibration (offset 0, the configured height scale)."""
