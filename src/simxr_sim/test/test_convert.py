@@ -48,6 +48,51 @@ def test_humanoid_state_round_trips_bit_for_bit(state):
     assert list(msg.body_contacts) == state.floor_contact.tolist()
 
 
+def _state_msg(state):
+    return convert.humanoid_state_msg(state, stamp=STAMP, frame_id='world', tick=7,
+                                      sim_time=0.25, fallen=False, diverged=True,
+                                      motion_name='walk', motion_frame=3)
+
+
+def test_state_bytes_are_the_message_rclpy_serializes(state):
+    from rclpy.serialization import deserialize_message, serialize_message
+    from simxr_msgs.msg import HumanoidState
+    data = convert.humanoid_state_bytes(state, stamp=STAMP, frame_id='world', tick=7,
+                                        sim_time=0.25, fallen=False, diverged=True,
+                                        motion_name='walk', motion_frame=3)
+    # Equal as messages (rclpy leaves its alignment padding unset, so not byte for byte).
+    assert deserialize_message(data, HumanoidState) == _state_msg(state)
+    assert len(data) == len(serialize_message(_state_msg(state)))
+
+
+def test_a_state_read_from_its_bytes_is_the_state(state):
+    from rclpy.serialization import serialize_message
+    wire = convert.state_wire(serialize_message(_state_msg(state)))
+    assert (wire.stamp_ns, wire.frame_id, wire.tick, wire.sim_time) == \
+        (12 * 10 ** 9 + 345, 'world', 7, 0.25)
+    assert (wire.fallen, wire.diverged, wire.motion_name, wire.motion_frame) == \
+        (False, True, 'walk', 3)
+    assert wire.body_names == tuple(smpl.BODY_NAMES)
+    assert wire.joint_names == tuple(smpl.HINGE_NAMES)
+    pos, quat = convert.wire_body_arrays(wire)
+    assert np.array_equal(pos, state.body_pos) and np.array_equal(quat, state.body_quat)
+    assert np.array_equal(wire.body_twist[:, :3], state.body_lin_vel)
+    assert np.array_equal(wire.body_twist[:, 3:], state.body_ang_vel)
+    assert np.array_equal(wire.joint_positions, state.joint_pos)
+    assert np.array_equal(wire.joint_velocities, state.joint_vel)
+    assert wire.body_contacts.tolist() == state.floor_contact.tolist()
+
+
+def test_cut_or_foreign_state_bytes_say_what_is_wrong(state):
+    from rclpy.serialization import serialize_message
+    from simxr_sim.errors import SimError
+    data = serialize_message(_state_msg(state))
+    with pytest.raises(SimError, match='cut short'):
+        convert.state_wire(data[:200])
+    with pytest.raises(SimError, match='little-endian'):
+        convert.state_wire(b'\x00\x00\x00\x00' + data[4:])
+
+
 def test_reference_pose_carries_the_frame(state):
     msg = convert.reference_pose_msg(stamp=STAMP, frame_id='world', motion_name='walk',
                                      frame=4, body_pos=state.body_pos,

@@ -38,7 +38,7 @@ from simxr_ros.qos import sensor_qos, STATE_HISTORY_QOS
 from simxr_ros.runtime import exit_process, run_node
 from simxr_ros.stamps import stamp_ns
 from simxr_sensors.core.rig import find_rig
-from simxr_sim.nodes.convert import body_arrays
+from simxr_sim.nodes.convert import body_arrays, state_wire, wire_body_arrays
 
 
 class EvalNode(Node):
@@ -54,8 +54,9 @@ class EvalNode(Node):
         self.guard = CallbackGuard(self.get_logger(), throttle_s=1.0)
         self.pub = self.create_publisher(EpisodeResultMsg, 'episode_result', 10)
         self.diagnostics = diagnostics.DiagnosticsPublisher(self)
+        # States taken as bytes and read as arrays (simxr_sim.core.state_cdr).
         self.create_subscription(HumanoidState, 'humanoid_state',
-                                 self.guard(self._on_state), STATE_HISTORY_QOS)
+                                 self.guard(self._on_state), STATE_HISTORY_QOS, raw=True)
         self.create_subscription(ReferencePose, '/reference_pose', self.guard(self._on_ref), 100)
         self.create_subscription(PoseStamped, '/headset/pose', self.guard(self._on_pose),
                                  sensor_qos(100, reliable=self.config.reliable_pose))
@@ -65,12 +66,13 @@ class EvalNode(Node):
         self.last_state_s = None
         self.reported_unscored = 0
 
-    def _on_state(self, msg: HumanoidState) -> None:
+    def _on_state(self, data: bytes) -> None:
+        msg = state_wire(data)
         if msg.tick == self.last_tick:
             return   # a lockstep sim re-sent the tick
         self.last_tick = msg.tick
         self.last_state_s = time.monotonic()
-        pos, quat = body_arrays(msg.body_poses)
+        pos, quat = wire_body_arrays(msg)
         head = None if self.mount is None else headset_on_head(pos, quat, self.mount)
         done = self.recorder.add_state(msg.motion_name, int(msg.motion_frame), pos, quat,
                                        head, bool(msg.diverged),

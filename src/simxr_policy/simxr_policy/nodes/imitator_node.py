@@ -9,7 +9,6 @@ imitator shipped with the package; refused with a clear error if it was trained 
 humanoid or by other code).
 """
 
-from simxr_msgs.msg import HumanoidState
 from simxr_policy.core.imitator import Imitator, ImitatorNodeConfig
 from simxr_policy.core.shipped import shipped_checkpoint
 from simxr_policy.errors import PolicyError
@@ -19,6 +18,7 @@ from simxr_ros.params import declare_config
 from simxr_ros.runtime import spin_node
 from simxr_sim.core.humanoid.model import HumanoidConfig
 from simxr_sim.core.reference import build_library
+from simxr_sim.core.state_cdr import StateWire
 from simxr_sim.errors import SimError
 import torch
 
@@ -42,7 +42,7 @@ class ImitatorNode(PolicyNode):
         self.get_logger().info(f'imitator {path} (iteration {self.policy.meta.get("iteration")})'
                                f' on {len(self.library.names)} motions')
 
-    def act(self, state: HumanoidState):
+    def act(self, state: StateWire):
         """Return the imitator's PD targets for the state and its reference's next frame."""
         track = self.library[state.motion_name]
         return self.policy.act(state_arrays(state), track, int(state.motion_frame))

@@ -7,13 +7,13 @@ drives the sim node in lockstep (or in real time). Loads the same ``motions`` as
 
 from dataclasses import dataclass
 
-from simxr_msgs.msg import HumanoidState
 from simxr_policy.core.reference_pd import ReferencePDConfig, ReferencePDPolicy
 from simxr_policy.errors import PolicyError
 from simxr_policy.nodes.policy_node import PolicyNode
 from simxr_ros.params import declare_config
 from simxr_ros.runtime import spin_node
 from simxr_sim.core.reference import build_library
+from simxr_sim.core.state_cdr import StateWire
 from simxr_sim.errors import SimError
 
 
@@ -49,7 +49,7 @@ class PDBaselineNode(PolicyNode):
         self.get_logger().info(f'PD-only baseline answering humanoid_state for motions: '
                                f'{", ".join(self.policy.library.names)}')
 
-    def act(self, state: HumanoidState):
+    def act(self, state: StateWire):
         """Return the reference pose ``lookahead_frames`` after the state's frame."""
         return self.policy.act(state.motion_name, int(state.motion_frame))
 

@@ -2,7 +2,9 @@
 What every policy node shares: humanoid_state in, pd_target out, counts on /diagnostics.
 
 A policy node answers each ``simxr_msgs/HumanoidState`` with a ``simxr_msgs/PDTarget`` for
-the same tick (so it drives the sim node in lockstep or in real time). A state it cannot act
+the same tick (so it drives the sim node in lockstep or in real time). States are taken as
+their CDR bytes and read by ``simxr_sim.core.state_cdr`` (``StateWire``: the message's fields
+as arrays), not turned into 48 nested Python messages each tick. A state it cannot act
 on (unknown motion, NaN, wrong sizes) is answered with nothing, logged (throttled) and
 counted; the node keeps running. ``/diagnostics`` reports the counts at 1 Hz.
 """
@@ -15,7 +17,10 @@ from simxr_msgs.msg import HumanoidState, PDTarget
 from simxr_policy.errors import PolicyError
 from simxr_ros import diagnostics
 from simxr_ros.qos import COMMAND_QOS, STATE_QOS
+from simxr_ros.stamps import stamp_msg
+from simxr_sim.core.state_cdr import StateWire
 from simxr_sim.errors import SimError
+from simxr_sim.nodes.convert import state_wire
 
 
 class PolicyNode(Node):
@@ -34,9 +39,10 @@ class PolicyNode(Node):
 
     def start(self) -> None:
         """Subscribe once the subclass is ready to act."""
-        self.create_subscription(HumanoidState, 'humanoid_state', self._on_state, STATE_QOS)
+        self.create_subscription(HumanoidState, 'humanoid_state', self._on_state_bytes,
+                                 STATE_QOS, raw=True)
 
-    def act(self, state: HumanoidState) -> Sequence[float]:
+    def act(self, state: StateWire) -> Sequence[float]:
         """Return the 69 PD targets (rad) for ``state``; raise PolicyError/SimError if unable."""
         raise NotImplementedError
 
@@ -44,7 +50,7 @@ class PolicyNode(Node):
         """Extra key-values of this policy for /diagnostics."""
         return {}
 
-    def command_stamp(self, state: HumanoidState):
+    def command_stamp(self, state: StateWire):
         """
         Stamp of the command answering ``state``: that of the newest input it was made from.
 
@@ -52,9 +58,19 @@ class PolicyNode(Node):
         sensor gives that sensor's stamp, so the sim can tell how old the input of a command
         is when it applies it.
         """
-        return state.header.stamp
+        return stamp_msg(state.stamp_ns)
 
-    def _on_state(self, state: HumanoidState) -> None:
+    def _on_state_bytes(self, data: bytes) -> None:
+        try:
+            state = state_wire(data)
+        except SimError as exc:
+            self.errors += 1
+            self.last_error = str(exc)
+            self.get_logger().error(str(exc), throttle_duration_sec=1.0)
+            return
+        self._on_state(state)
+
+    def _on_state(self, state: StateWire) -> None:
         try:
             targets = np.asarray(self.act(state), dtype=float)
         except (PolicyError, SimError) as exc:

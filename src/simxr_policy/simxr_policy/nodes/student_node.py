@@ -26,7 +26,7 @@ import time
 
 from geometry_msgs.msg import TransformStamped
 import numpy as np
-from simxr_msgs.msg import HeadsetObservation, HumanoidState
+from simxr_msgs.msg import HeadsetObservation
 from simxr_policy.core.student.gate import GateConfig, ObservationGate, RealtimeTrigger
 from simxr_policy.core.student.node_config import StudentNodeConfig
 from simxr_policy.core.student.policy import load_student
@@ -41,6 +41,7 @@ from simxr_ros.runtime import spin_node
 from simxr_ros.stamps import stamp_msg, stamp_ns
 from simxr_ros.tf import StaticTransformBroadcaster
 from simxr_sim.core.humanoid import smpl
+from simxr_sim.core.state_cdr import StateWire
 from simxr_sim.errors import SimError
 from std_msgs.msg import UInt64
 
@@ -73,9 +74,9 @@ class StudentNode(PolicyNode):
         self.policy_name = f'student:{self.runtime.name}'
         self.gate: ObservationGate = ObservationGate(GateConfig(
             mode=self.config.mode, stale_after_s=self.config.stale_after_s))
-        self.pending: HumanoidState | None = None
+        self.pending: StateWire | None = None
         self.trigger = RealtimeTrigger(self.config.realtime_trigger, self.config.stale_after_s)
-        self.latest_state: HumanoidState | None = None
+        self.latest_state: StateWire | None = None
         self.triggered = {'observation': 0, 'state': 0}
         self._by_observation = False
         self.last_answer: tuple[int, list[float]] | None = None
@@ -176,7 +177,7 @@ class StudentNode(PolicyNode):
             self.policy_name = f'student:{new.name}'
             self.get_logger().info(f'now acting with announced student {new.name}')
 
-    def act(self, state: HumanoidState):
+    def act(self, state: StateWire):
         """Answer ``state`` with the gate's observation, or raise to skip it."""
         self._swap_announced()
         if self.config.mode == 'lockstep' and self.last_answer is not None and \
@@ -197,13 +198,13 @@ class StudentNode(PolicyNode):
         self._ask_next_frame()
         return targets
 
-    def command_stamp(self, state: HumanoidState):
+    def command_stamp(self, state: StateWire):
         """Return the camera stamp of the observation the command was computed from."""
         if self.source_stamp_ns is None:
-            return state.header.stamp
+            return stamp_msg(state.stamp_ns)
         return stamp_msg(self.source_stamp_ns)
 
-    def _on_state(self, state: HumanoidState) -> None:
+    def _on_state(self, state: StateWire) -> None:
         if self.config.mode == 'realtime':
             self.latest_state = state
             if not self.trigger.on_state(int(state.tick), float(state.sim_time), self._now()):
@@ -211,7 +212,7 @@ class StudentNode(PolicyNode):
             self.triggered['state'] += 1
         self._answer(state)
 
-    def _answer(self, state: HumanoidState) -> None:
+    def _answer(self, state: StateWire) -> None:
         try:
             super()._on_state(state)
         except _Wait:

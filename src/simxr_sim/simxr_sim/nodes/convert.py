@@ -15,6 +15,7 @@ from simxr_msgs.msg import HumanoidState, ReferencePose
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.humanoid.accessors import HumanoidStateArrays
 from simxr_sim.core.motion.rotations import quat_conj, quat_mul, quat_to_mat
+from simxr_sim.core.state_cdr import decode_state, encode_state, StateWire
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -71,6 +72,34 @@ def humanoid_state_msg(state: HumanoidStateArrays, *, stamp: Time, frame_id: str
     msg.joint_positions = state.joint_pos.astype(float).tolist()
     msg.joint_velocities = state.joint_vel.astype(float).tolist()
     return msg
+
+
+def humanoid_state_bytes(state: HumanoidStateArrays, *, stamp: Time, frame_id: str, tick: int,
+                         sim_time: float, fallen: bool, diverged: bool, motion_name: str,
+                         motion_frame: int) -> bytes:
+    """
+    Return ``humanoid_state_msg``'s message as its CDR bytes, for ``publish(bytes)``.
+
+    The same bytes without 48 nested messages built field by field (``core.state_cdr``).
+    """
+    return encode_state(StateWire(
+        stamp_ns=int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec), frame_id=frame_id,
+        tick=tick, sim_time=sim_time, body_names=smpl.BODY_NAMES,
+        body_pose=np.concatenate([state.body_pos, state.body_quat[:, [1, 2, 3, 0]]], axis=1),
+        body_twist=np.concatenate([state.body_lin_vel, state.body_ang_vel], axis=1),
+        body_contacts=state.floor_contact, joint_names=smpl.HINGE_NAMES,
+        joint_positions=state.joint_pos, joint_velocities=state.joint_vel, fallen=fallen,
+        diverged=diverged, motion_name=motion_name, motion_frame=motion_frame))
+
+
+def state_wire(data: bytes) -> StateWire:
+    """Return the fields of a HumanoidState taken raw (``raw=True``) from its CDR bytes."""
+    return decode_state(data)
+
+
+def wire_body_arrays(wire: StateWire) -> tuple[np.ndarray, np.ndarray]:
+    """Return (N, 3) positions and (N, 4) wxyz quaternions of a state's bodies."""
+    return wire.body_pose[:, :3].copy(), wire.body_pose[:, [6, 3, 4, 5]]
 
 
 def body_arrays(body_poses: Sequence[Pose]) -> tuple[np.ndarray, np.ndarray]:

@@ -243,7 +243,7 @@ class SimNode(Node):
         frame = loop.reference_frame
         if self.node_config.publish_clock:
             self.clock_pub.publish(Clock(clock=stamp))
-        self.state_pub.publish(convert.humanoid_state_msg(
+        self.state_pub.publish(convert.humanoid_state_bytes(
             state, stamp=stamp, frame_id=frame_id, tick=loop.tick,
             sim_time=loop.physics.time, fallen=loop.fallen, diverged=loop.diverged,
             motion_name=track.name, motion_frame=frame))
