@@ -104,6 +104,21 @@ def test_reference_pose_carries_the_frame(state):
     assert (msg.frame, msg.motion_name) == (4, 'walk')
 
 
+def test_reference_bytes_are_the_message_and_read_back(state):
+    from rclpy.serialization import deserialize_message, serialize_message
+    from simxr_msgs.msg import ReferencePose
+    args = {'stamp': STAMP, 'frame_id': 'world', 'motion_name': 'walk', 'frame': 4,
+            'body_pos': state.body_pos, 'body_quat': state.body_quat,
+            'lin_vel': state.body_lin_vel, 'ang_vel': state.body_ang_vel}
+    msg = convert.reference_pose_msg(**args)
+    assert deserialize_message(convert.reference_pose_bytes(**args), ReferencePose) == msg
+    wire = convert.reference_wire(serialize_message(msg))
+    assert (wire.stamp_ns, wire.motion_name, wire.frame) == (12 * 10 ** 9 + 345, 'walk', 4)
+    pos, quat = convert.wire_body_arrays(wire)
+    assert np.array_equal(pos, state.body_pos) and np.array_equal(quat, state.body_quat)
+    assert np.array_equal(wire.body_twist[:, 3:], state.body_ang_vel)
+
+
 def test_joint_state_is_in_hinge_order(state):
     msg = convert.joint_state_msg(state, STAMP)
     assert list(msg.name) == list(smpl.HINGE_NAMES) and msg.header.stamp == STAMP

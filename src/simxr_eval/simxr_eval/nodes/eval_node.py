@@ -38,7 +38,7 @@ from simxr_ros.qos import sensor_qos, STATE_HISTORY_QOS
 from simxr_ros.runtime import exit_process, run_node
 from simxr_ros.stamps import stamp_ns
 from simxr_sensors.core.rig import find_rig
-from simxr_sim.nodes.convert import body_arrays, state_wire, wire_body_arrays
+from simxr_sim.nodes.convert import reference_wire, state_wire, wire_body_arrays
 
 
 class EvalNode(Node):
@@ -54,10 +54,11 @@ class EvalNode(Node):
         self.guard = CallbackGuard(self.get_logger(), throttle_s=1.0)
         self.pub = self.create_publisher(EpisodeResultMsg, 'episode_result', 10)
         self.diagnostics = diagnostics.DiagnosticsPublisher(self)
-        # States taken as bytes and read as arrays (simxr_sim.core.state_cdr).
+        # States and references taken as bytes and read as arrays (simxr_sim.core.state_cdr).
         self.create_subscription(HumanoidState, 'humanoid_state',
                                  self.guard(self._on_state), STATE_HISTORY_QOS, raw=True)
-        self.create_subscription(ReferencePose, '/reference_pose', self.guard(self._on_ref), 100)
+        self.create_subscription(ReferencePose, '/reference_pose', self.guard(self._on_ref), 100,
+                                 raw=True)
         self.create_subscription(PoseStamped, '/headset/pose', self.guard(self._on_pose),
                                  sensor_qos(100, reliable=self.config.reliable_pose))
         self.create_timer(self.config.diagnostics_period_s, self.guard(self._diagnostics))
@@ -84,9 +85,9 @@ class EvalNode(Node):
                 self.recorder.frames_recorded >= self.config.expected_frames:
             self.complete = True   # the run loop ends; finish() scores and reports
 
-    def _on_ref(self, msg: ReferencePose) -> None:
-        pos, _ = body_arrays(msg.body_poses)
-        self.recorder.add_reference(int(msg.frame), stamp_ns(msg.header.stamp), pos)
+    def _on_ref(self, data: bytes) -> None:
+        ref = reference_wire(data)
+        self.recorder.add_reference(int(ref.frame), ref.stamp_ns, ref.body_pose[:, :3].copy())
 
     def _on_pose(self, msg: PoseStamped) -> None:
         p = msg.pose.position

@@ -1,5 +1,5 @@
 """
-``simxr_msgs/HumanoidState`` on the wire: its CDR bytes written and read with numpy.
+``simxr_msgs/HumanoidState`` and ``ReferencePose`` on the wire, written and read with numpy.
 
 rclpy turns the 24 nested ``geometry_msgs/Pose`` and ``Twist`` of a state into Python objects
 one field at a time, both ways: ~3 ms of the sim node's CPU a tick to publish and ~0.9 ms a
@@ -143,7 +143,7 @@ class _Reader:
 
     def __init__(self, data: bytes) -> None:
         if len(data) < 4 or data[:4] != _HEADER_LE:
-            raise SimError('a HumanoidState whose bytes are not little-endian plain CDR '
+            raise SimError('a message whose bytes are not little-endian plain CDR '
                            f'(header {bytes(data[:4]).hex()}); publish it from a ROS 2 node')
         self.buf = memoryview(data)[4:]
         self.pos = 0
@@ -205,3 +205,46 @@ def decode_state(data: bytes) -> StateWire:
     except (struct.error, ValueError, UnicodeDecodeError) as exc:
         raise SimError(f'a HumanoidState message is cut short or malformed ({exc}); '
                        'is the publisher of humanoid_state a simxr sim node?') from None
+
+
+@dataclass(frozen=True)
+class ReferenceWire:
+    """The fields of one ReferencePose, as arrays (``body_pose``, ``body_twist`` as above)."""
+
+    stamp_ns: int
+    frame_id: str
+    motion_name: str
+    frame: int
+    body_names: tuple[str, ...]
+    body_pose: np.ndarray
+    body_twist: np.ndarray
+
+
+def encode_reference(ref: ReferenceWire) -> bytes:
+    """Return the CDR bytes (with the encapsulation header) of ``ref``."""
+    pose = np.asarray(ref.body_pose, dtype=np.float64).reshape(-1, 7)
+    twist = np.asarray(ref.body_twist, dtype=np.float64).reshape(-1, 6)
+    w = _Writer()
+    sec, nanosec = divmod(int(ref.stamp_ns), 1_000_000_000)
+    w.scalar('i', sec)
+    w.scalar('I', nanosec)
+    w.string(ref.frame_id)
+    w.string(ref.motion_name)
+    w.scalar('I', int(ref.frame))
+    w.strings(ref.body_names)
+    w.float64s(pose, len(pose))
+    w.float64s(twist, len(twist))
+    return _HEADER_LE + b''.join(w.parts)
+
+
+def decode_reference(data: bytes) -> ReferenceWire:
+    """Return the fields of a ReferencePose from its CDR bytes."""
+    r = _Reader(data)
+    try:
+        sec, nanosec = r.scalar('i'), r.scalar('I')
+        return ReferenceWire(
+            stamp_ns=sec * 1_000_000_000 + nanosec, frame_id=r.string(),
+            motion_name=r.string(), frame=r.scalar('I'), body_names=r.strings(),
+            body_pose=r.float64s(7).copy(), body_twist=r.float64s(6).copy())
+    except (struct.error, ValueError, UnicodeDecodeError) as exc:
+        raise SimError(f'a ReferencePose message is cut short or malformed ({exc})') from None

@@ -15,7 +15,8 @@ from simxr_msgs.msg import HumanoidState, ReferencePose
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.humanoid.accessors import HumanoidStateArrays
 from simxr_sim.core.motion.rotations import quat_conj, quat_mul, quat_to_mat
-from simxr_sim.core.state_cdr import decode_state, encode_state, StateWire
+from simxr_sim.core.state_cdr import (decode_reference, decode_state, encode_reference,
+                                      encode_state, ReferenceWire, StateWire)
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -97,8 +98,8 @@ def state_wire(data: bytes) -> StateWire:
     return decode_state(data)
 
 
-def wire_body_arrays(wire: StateWire) -> tuple[np.ndarray, np.ndarray]:
-    """Return (N, 3) positions and (N, 4) wxyz quaternions of a state's bodies."""
+def wire_body_arrays(wire: StateWire | ReferenceWire) -> tuple[np.ndarray, np.ndarray]:
+    """Return (N, 3) positions and (N, 4) wxyz quaternions of a state's or reference's bodies."""
     return wire.body_pose[:, :3].copy(), wire.body_pose[:, [6, 3, 4, 5]]
 
 
@@ -127,6 +128,22 @@ def reference_pose_msg(*, stamp: Time, frame_id: str, motion_name: str, frame: i
     msg.body_poses = poses(body_pos, body_quat)
     msg.body_velocities = twists(lin_vel, ang_vel)
     return msg
+
+
+def reference_pose_bytes(*, stamp: Time, frame_id: str, motion_name: str, frame: int,
+                         body_pos: np.ndarray, body_quat: np.ndarray, lin_vel: np.ndarray,
+                         ang_vel: np.ndarray) -> bytes:
+    """Return ``reference_pose_msg``'s message as its CDR bytes, for ``publish(bytes)``."""
+    return encode_reference(ReferenceWire(
+        stamp_ns=int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec), frame_id=frame_id,
+        motion_name=motion_name, frame=frame, body_names=smpl.BODY_NAMES,
+        body_pose=np.concatenate([body_pos, np.asarray(body_quat)[:, [1, 2, 3, 0]]], axis=1),
+        body_twist=np.concatenate([lin_vel, ang_vel], axis=1)))
+
+
+def reference_wire(data: bytes) -> ReferenceWire:
+    """Return the fields of a ReferencePose taken raw (``raw=True``) from its CDR bytes."""
+    return decode_reference(data)
 
 
 def joint_state_msg(state: HumanoidStateArrays, stamp: Time) -> JointState:

@@ -247,7 +247,7 @@ class SimNode(Node):
             state, stamp=stamp, frame_id=frame_id, tick=loop.tick,
             sim_time=loop.physics.time, fallen=loop.fallen, diverged=loop.diverged,
             motion_name=track.name, motion_frame=frame))
-        self.reference_pub.publish(convert.reference_pose_msg(
+        self.reference_pub.publish(convert.reference_pose_bytes(
             stamp=stamp, frame_id=frame_id, motion_name=track.name, frame=frame,
             body_pos=track.body_pos[frame], body_quat=track.body_quat[frame],
             lin_vel=track.body_lin_vel[frame], ang_vel=track.body_ang_vel[frame]))
