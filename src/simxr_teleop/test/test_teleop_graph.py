@@ -238,8 +238,14 @@ def test_estop_and_nan_state(spinner, wait_for, track):
     wait_for(lambda: len(recorder.commands) > 10, message='commands')
     # A NaN in the avatar state is rejected; commanding goes on.
     rejected = core.stats.states_rejected
-    replay.nan_next = True
-    wait_for(lambda: core.stats.states_rejected == rejected + 1, message='the NaN rejection')
+
+    def nan_rejected() -> bool:
+        if core.stats.states_rejected > rejected:
+            return True
+        # Arm (again): a state can be overwritten unread in a busy bridge's keep-last queue.
+        replay.nan_next = True
+        return False
+    wait_for(nan_rejected, message='the NaN rejection')
     sent = len(recorder.commands)
     wait_for(lambda: len(recorder.commands) > sent + 10, message='commands after the NaN')
     assert core.safety.counts['rejected_input'] >= 1
