@@ -6,6 +6,7 @@ import pytest
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.motion.rotations import quat_mul, quat_to_mat
 from simxr_sim.core.physics import Physics
+from simxr_sim.core.state_cdr import decode_reference, decode_state
 from simxr_sim.nodes import convert
 from visualization_msgs.msg import Marker
 
@@ -67,7 +68,7 @@ def test_state_bytes_are_the_message_rclpy_serializes(state):
 
 def test_a_state_read_from_its_bytes_is_the_state(state):
     from rclpy.serialization import serialize_message
-    wire = convert.state_wire(serialize_message(_state_msg(state)))
+    wire = decode_state(serialize_message(_state_msg(state)))
     assert (wire.stamp_ns, wire.frame_id, wire.tick, wire.sim_time) == \
         (12 * 10 ** 9 + 345, 'world', 7, 0.25)
     assert (wire.fallen, wire.diverged, wire.motion_name, wire.motion_frame) == \
@@ -88,9 +89,9 @@ def test_cut_or_foreign_state_bytes_say_what_is_wrong(state):
     from simxr_sim.errors import SimError
     data = serialize_message(_state_msg(state))
     with pytest.raises(SimError, match='cut short'):
-        convert.state_wire(data[:200])
+        decode_state(data[:200])
     with pytest.raises(SimError, match='little-endian'):
-        convert.state_wire(b'\x00\x00\x00\x00' + data[4:])
+        decode_state(b'\x00\x00\x00\x00' + data[4:])
 
 
 def test_reference_pose_carries_the_frame(state):
@@ -112,7 +113,7 @@ def test_reference_bytes_are_the_message_and_read_back(state):
             'lin_vel': state.body_lin_vel, 'ang_vel': state.body_ang_vel}
     msg = convert.reference_pose_msg(**args)
     assert deserialize_message(convert.reference_pose_bytes(**args), ReferencePose) == msg
-    wire = convert.reference_wire(serialize_message(msg))
+    wire = decode_reference(serialize_message(msg))
     assert (wire.stamp_ns, wire.motion_name, wire.frame) == (12 * 10 ** 9 + 345, 'walk', 4)
     pos, quat = convert.wire_body_arrays(wire)
     assert np.array_equal(pos, state.body_pos) and np.array_equal(quat, state.body_quat)

@@ -38,7 +38,8 @@ from simxr_ros.qos import sensor_qos, STATE_HISTORY_QOS
 from simxr_ros.runtime import exit_process, run_node
 from simxr_ros.stamps import stamp_ns
 from simxr_sensors.core.rig import find_rig
-from simxr_sim.nodes.convert import reference_wire, state_wire, wire_body_arrays
+from simxr_sim.core.state_cdr import decode_reference, decode_state
+from simxr_sim.nodes.convert import wire_body_arrays
 
 
 class EvalNode(Node):
@@ -68,7 +69,7 @@ class EvalNode(Node):
         self.reported_unscored = 0
 
     def _on_state(self, data: bytes) -> None:
-        msg = state_wire(data)
+        msg = decode_state(data)
         if msg.tick == self.last_tick:
             return   # a lockstep sim re-sent the tick
         self.last_tick = msg.tick
@@ -86,7 +87,7 @@ class EvalNode(Node):
             self.complete = True   # the run loop ends; finish() scores and reports
 
     def _on_ref(self, data: bytes) -> None:
-        ref = reference_wire(data)
+        ref = decode_reference(data)
         self.recorder.add_reference(int(ref.frame), ref.stamp_ns, ref.body_pose[:, :3].copy())
 
     def _on_pose(self, msg: PoseStamped) -> None:

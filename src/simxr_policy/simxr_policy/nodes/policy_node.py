@@ -18,9 +18,8 @@ from simxr_policy.errors import PolicyError
 from simxr_ros import diagnostics
 from simxr_ros.qos import COMMAND_QOS, STATE_QOS
 from simxr_ros.stamps import stamp_msg
-from simxr_sim.core.state_cdr import StateWire
+from simxr_sim.core.state_cdr import decode_state, StateWire
 from simxr_sim.errors import SimError
-from simxr_sim.nodes.convert import state_wire
 
 
 class PolicyNode(Node):
@@ -62,7 +61,7 @@ class PolicyNode(Node):
 
     def _on_state_bytes(self, data: bytes) -> None:
         try:
-            state = state_wire(data)
+            state = decode_state(data)
         except SimError as exc:
             self.errors += 1
             self.last_error = str(exc)

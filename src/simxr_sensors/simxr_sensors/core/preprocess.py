@@ -82,6 +82,7 @@ class Preprocessor:
         """Plan the steps for ``camera`` and precompute the mask."""
         self.camera = camera
         self._options = (upright, fisheye_mask, interpolation)
+        self._sized: dict[tuple[int, int], 'Preprocessor'] = {}
         self.size = (int(size[0]), int(size[1]))
         self.quarter_turns = camera.image_rotation_deg // 90 if upright else 0
         self.interpolation = _INTERPOLATION[interpolation]
@@ -120,15 +121,18 @@ class Preprocessor:
         run on it as it is, not resized to the native size first (for a quarter-size image
         that enlargement and its block-mean reduction give the same pixels, for 7.6 ms a
         frame). The output camera and its mask stay this pipeline's, so every size gives
-        views of one camera.
+        views of one camera. Each size's pipeline is made once and kept.
         """
-        if (width, height) == self.raw_size:
+        size = (int(width), int(height))
+        if size == self.raw_size:
             return self
-        other = Preprocessor(self.camera.resampled(width, height), self.size, *self._options)
-        if (width, height) == self.size:
-            other.quarter_turns, other.crop = 0, (0, 0, width, height)
-        other.output_model, other.mask = self.output_model, self.mask
-        return other
+        if size not in self._sized:
+            other = Preprocessor(self.camera.resampled(*size), self.size, *self._options)
+            if size == self.size:
+                other.quarter_turns, other.crop = 0, (0, 0, *size)
+            other.output_model, other.mask = self.output_model, self.mask
+            self._sized[size] = other
+        return self._sized[size]
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
         """Return the policy view (uint8, C-contiguous) of a raw (height, width) image."""

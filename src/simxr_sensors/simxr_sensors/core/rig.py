@@ -152,6 +152,19 @@ class CameraInfoData:
     binning_y: int = 0
 
 
+def _resampled(camera, width: int, height: int):
+    """
+    Return ``camera`` (a CameraModel or RigCamera) resampled to ``width`` x ``height``.
+
+    Pixel centres stay on pixel centres: c' = (c + 0.5) * s - 0.5.
+    """
+    sx, sy = width / camera.width, height / camera.height
+    radius = None if camera.valid_radius_px is None else camera.valid_radius_px * min(sx, sy)
+    return replace(camera, width=int(width), height=int(height), fx=camera.fx * sx,
+                   fy=camera.fy * sy, cx=(camera.cx + 0.5) * sx - 0.5,
+                   cy=(camera.cy + 0.5) * sy - 0.5, valid_radius_px=radius)
+
+
 @dataclass(frozen=True)
 class CameraModel:
     """
@@ -232,11 +245,7 @@ class CameraModel:
 
     def scaled(self, width: int, height: int) -> 'CameraModel':
         """Return this camera resampled to ``width`` x ``height`` (intrinsics scaled)."""
-        sx, sy = width / self.width, height / self.height
-        radius = None if self.valid_radius_px is None else self.valid_radius_px * min(sx, sy)
-        return replace(self, width=int(width), height=int(height), fx=self.fx * sx,
-                       fy=self.fy * sy, cx=(self.cx + 0.5) * sx - 0.5,
-                       cy=(self.cy + 0.5) * sy - 0.5, valid_radius_px=radius)
+        return _resampled(self, width, height)
 
     def rotated_ccw(self, quarter_turns: int) -> 'CameraModel':
         """
@@ -309,11 +318,7 @@ class RigCamera:
 
     def resampled(self, width: int, height: int) -> 'RigCamera':
         """Return this camera as a recording at ``width`` x ``height`` has it (scaled)."""
-        sx, sy = width / self.width, height / self.height
-        radius = None if self.valid_radius_px is None else self.valid_radius_px * min(sx, sy)
-        return replace(self, width=int(width), height=int(height), fx=self.fx * sx,
-                       fy=self.fy * sy, cx=(self.cx + 0.5) * sx - 0.5,
-                       cy=(self.cy + 0.5) * sy - 0.5, valid_radius_px=radius)
+        return _resampled(self, width, height)
 
     def model(self, size: Optional[tuple[int, int]] = None, upright: bool = False
               ) -> CameraModel:

@@ -72,7 +72,6 @@ class HeadsetIngestNode(Node):
         self.rig = find_rig(cfg.rig)
         self.convention = get_convention(cfg.pose_convention)
         self.preprocessors = rig_preprocessors(self.rig, cfg.preprocess)
-        self._sized: dict[tuple[int, int, int], Any] = {}
         self.names = list(self.rig.camera_names)
         self.sync = Synchronizer(self.names, cfg.sync)
         self.pose_check = PoseValidator(cfg.validate, 'headset pose')
@@ -178,18 +177,11 @@ class HeadsetIngestNode(Node):
             self._emit(self.sync.add_frame(index, stamp, None, time.monotonic()))
             return
         t1 = time.monotonic()
-        view = self._pipeline(index, mono.shape[1], mono.shape[0])(mono)
+        view = self.preprocessors[index].for_raw_size(mono.shape[1], mono.shape[0])(mono)
         t2 = time.monotonic()
         self.latency.add('decode_validate', t1 - t0)
         self.latency.add('preprocess', t2 - t1)
         self._emit(self.sync.add_frame(index, stamp, view, t0))
-
-    def _pipeline(self, index: int, width: int, height: int) -> Any:
-        """Return the preprocessor of camera ``index`` for images of this size (made once)."""
-        key = (index, width, height)
-        if key not in self._sized:
-            self._sized[key] = self.preprocessors[index].for_raw_size(width, height)
-        return self._sized[key]
 
     def on_camera_info(self, index: int, msg: CameraInfo) -> None:
         """Check a camera's info against the rig (its size, where native size is required)."""

@@ -26,11 +26,11 @@ import numpy as np
 from ..errors import SimError
 
 _HEADER_LE = b'\x00\x01\x00\x00'
-_U32 = struct.Struct('<I')
 # The body and joint names are the same every tick: their encoded blocks (count, strings,
 # padding between them; independent of where the 4-aligned block starts) are kept, and a
-# read block equal to a kept one is not decoded again. Two entries: bodies, joints.
-_NAME_BLOCKS: dict = {}
+# read block equal to a kept one is not decoded again (two entries each: bodies, joints).
+_ENCODED_NAMES: dict[tuple[str, ...], bytes] = {}
+_DECODED_NAMES: dict[bytes, tuple[str, ...]] = {}
 _MAX_BLOCKS = 8
 
 
@@ -84,59 +84,65 @@ class _Writer:
         self.scalar('I', len(data))
         self.put(data)
 
+    def header(self, stamp_ns: int, frame_id: str) -> None:
+        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        self.scalar('i', sec)
+        self.scalar('I', nanosec)
+        self.string(frame_id)
+
     def strings(self, texts: Sequence[str]) -> None:
         self._pad(4)
         key = tuple(texts)
-        block = _NAME_BLOCKS.get(key)
+        block = _ENCODED_NAMES.get(key)
         if block is None:
             inner = _Writer()
             inner.scalar('I', len(key))
             for text in key:
                 inner.string(text)
-            block = b''.join(inner.parts)
-            _remember(key, block)
+            block = _remember(_ENCODED_NAMES, key, inner.data())
         self.put(block)
 
-    def float64s(self, values: np.ndarray, count: int) -> None:
-        self.scalar('I', count)
-        if count:
+    def float64s(self, values: np.ndarray, width: int = 1) -> None:
+        """Write a sequence of ``len(values)`` elements of ``width`` float64 each."""
+        values = np.ascontiguousarray(values, dtype='<f8').reshape(-1, width)
+        self.scalar('I', len(values))
+        if len(values):
             self._pad(8)
-            self.put(np.ascontiguousarray(values, dtype='<f8').tobytes())
+            self.put(values.tobytes())
 
     def bools(self, values: np.ndarray) -> None:
         self.scalar('I', len(values))
         self.put(np.asarray(values, dtype=bool).astype(np.uint8).tobytes())
 
+    def data(self) -> bytes:
+        return b''.join(self.parts)
 
-def _remember(key, value) -> None:
-    if len(_NAME_BLOCKS) >= _MAX_BLOCKS:
-        _NAME_BLOCKS.clear()
-    _NAME_BLOCKS[key] = value
+
+def _remember(cache: dict, key, value):
+    if len(cache) >= _MAX_BLOCKS:
+        cache.clear()
+    cache[key] = value
+    return value
 
 
 def encode_state(state: StateWire) -> bytes:
     """Return the CDR bytes (with the encapsulation header) of ``state``."""
-    pose = np.asarray(state.body_pose, dtype=np.float64).reshape(-1, 7)
-    twist = np.asarray(state.body_twist, dtype=np.float64).reshape(-1, 6)
     w = _Writer()
-    sec, nanosec = divmod(int(state.stamp_ns), 1_000_000_000)
-    w.scalar('i', sec)
-    w.scalar('I', nanosec)
-    w.string(state.frame_id)
+    w.header(state.stamp_ns, state.frame_id)
     w.scalar('Q', int(state.tick))
     w.scalar('d', float(state.sim_time))
     w.strings(state.body_names)
-    w.float64s(pose, len(pose))
-    w.float64s(twist, len(twist))
+    w.float64s(state.body_pose, 7)
+    w.float64s(state.body_twist, 6)
     w.bools(state.body_contacts)
     w.strings(state.joint_names)
-    w.float64s(state.joint_positions, len(state.joint_positions))
-    w.float64s(state.joint_velocities, len(state.joint_velocities))
+    w.float64s(state.joint_positions)
+    w.float64s(state.joint_velocities)
     w.scalar('?', bool(state.fallen))
     w.scalar('?', bool(state.diverged))
     w.string(state.motion_name)
     w.scalar('I', int(state.motion_frame))
-    return _HEADER_LE + b''.join(w.parts)
+    return _HEADER_LE + w.data()
 
 
 class _Reader:
@@ -147,6 +153,10 @@ class _Reader:
                            f'(header {bytes(data[:4]).hex()}); publish it from a ROS 2 node')
         self.buf = memoryview(data)[4:]
         self.pos = 0
+
+    def stamp_ns(self) -> int:
+        sec, nanosec = self.scalar('i'), self.scalar('I')
+        return sec * 1_000_000_000 + nanosec
 
     def _align(self, size: int) -> None:
         self.pos += -self.pos % size
@@ -167,21 +177,21 @@ class _Reader:
     def strings(self) -> tuple[str, ...]:
         self._align(4)
         start = self.pos
-        for block, names in _NAME_BLOCKS.items():   # a kept block: compared, not parsed
-            if isinstance(block, bytes) and self.buf[start:start + len(block)] == block:
+        for block, names in _DECODED_NAMES.items():   # a kept block: compared, not parsed
+            if self.buf[start:start + len(block)] == block:
                 self.pos = start + len(block)
                 return names
         names = tuple(self.string() for _ in range(self.scalar('I')))
-        _remember(bytes(self.buf[start:self.pos]), names)
-        return names
+        return _remember(_DECODED_NAMES, bytes(self.buf[start:self.pos]), names)
 
     def float64s(self, width: int = 1) -> np.ndarray:
+        """Read a sequence of float64 elements of ``width`` each: (count,) or (count, width)."""
         count = self.scalar('I')
         if count:
             self._align(8)
         out = np.frombuffer(self.buf, dtype='<f8', count=count * width, offset=self.pos)
         self.pos += 8 * count * width
-        return out.reshape(count, width) if width > 1 else out.copy()
+        return (out.reshape(count, width) if width > 1 else out).copy()
 
     def bools(self) -> np.ndarray:
         count = self.scalar('I')
@@ -194,11 +204,10 @@ def decode_state(data: bytes) -> StateWire:
     """Return the fields of a HumanoidState from its CDR bytes (``raw=True`` subscriptions)."""
     r = _Reader(data)
     try:
-        sec, nanosec = r.scalar('i'), r.scalar('I')
         return StateWire(
-            stamp_ns=sec * 1_000_000_000 + nanosec, frame_id=r.string(), tick=r.scalar('Q'),
-            sim_time=r.scalar('d'), body_names=r.strings(), body_pose=r.float64s(7).copy(),
-            body_twist=r.float64s(6).copy(), body_contacts=r.bools(), joint_names=r.strings(),
+            stamp_ns=r.stamp_ns(), frame_id=r.string(), tick=r.scalar('Q'),
+            sim_time=r.scalar('d'), body_names=r.strings(), body_pose=r.float64s(7),
+            body_twist=r.float64s(6), body_contacts=r.bools(), joint_names=r.strings(),
             joint_positions=r.float64s(), joint_velocities=r.float64s(),
             fallen=r.scalar('?'), diverged=r.scalar('?'), motion_name=r.string(),
             motion_frame=r.scalar('I'))
@@ -222,29 +231,23 @@ class ReferenceWire:
 
 def encode_reference(ref: ReferenceWire) -> bytes:
     """Return the CDR bytes (with the encapsulation header) of ``ref``."""
-    pose = np.asarray(ref.body_pose, dtype=np.float64).reshape(-1, 7)
-    twist = np.asarray(ref.body_twist, dtype=np.float64).reshape(-1, 6)
     w = _Writer()
-    sec, nanosec = divmod(int(ref.stamp_ns), 1_000_000_000)
-    w.scalar('i', sec)
-    w.scalar('I', nanosec)
-    w.string(ref.frame_id)
+    w.header(ref.stamp_ns, ref.frame_id)
     w.string(ref.motion_name)
     w.scalar('I', int(ref.frame))
     w.strings(ref.body_names)
-    w.float64s(pose, len(pose))
-    w.float64s(twist, len(twist))
-    return _HEADER_LE + b''.join(w.parts)
+    w.float64s(ref.body_pose, 7)
+    w.float64s(ref.body_twist, 6)
+    return _HEADER_LE + w.data()
 
 
 def decode_reference(data: bytes) -> ReferenceWire:
     """Return the fields of a ReferencePose from its CDR bytes."""
     r = _Reader(data)
     try:
-        sec, nanosec = r.scalar('i'), r.scalar('I')
         return ReferenceWire(
-            stamp_ns=sec * 1_000_000_000 + nanosec, frame_id=r.string(),
-            motion_name=r.string(), frame=r.scalar('I'), body_names=r.strings(),
-            body_pose=r.float64s(7).copy(), body_twist=r.float64s(6).copy())
+            stamp_ns=r.stamp_ns(), frame_id=r.string(), motion_name=r.string(),
+            frame=r.scalar('I'), body_names=r.strings(), body_pose=r.float64s(7),
+            body_twist=r.float64s(6))
     except (struct.error, ValueError, UnicodeDecodeError) as exc:
         raise SimError(f'a ReferencePose message is cut short or malformed ({exc})') from None

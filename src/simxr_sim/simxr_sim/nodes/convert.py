@@ -15,8 +15,7 @@ from simxr_msgs.msg import HumanoidState, ReferencePose
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.humanoid.accessors import HumanoidStateArrays
 from simxr_sim.core.motion.rotations import quat_conj, quat_mul, quat_to_mat
-from simxr_sim.core.state_cdr import (decode_reference, decode_state, encode_reference,
-                                      encode_state, ReferenceWire, StateWire)
+from simxr_sim.core.state_cdr import encode_reference, encode_state, ReferenceWire, StateWire
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -93,11 +92,6 @@ def humanoid_state_bytes(state: HumanoidStateArrays, *, stamp: Time, frame_id: s
         diverged=diverged, motion_name=motion_name, motion_frame=motion_frame))
 
 
-def state_wire(data: bytes) -> StateWire:
-    """Return the fields of a HumanoidState taken raw (``raw=True``) from its CDR bytes."""
-    return decode_state(data)
-
-
 def wire_body_arrays(wire: StateWire | ReferenceWire) -> tuple[np.ndarray, np.ndarray]:
     """Return (N, 3) positions and (N, 4) wxyz quaternions of a state's or reference's bodies."""
     return wire.body_pose[:, :3].copy(), wire.body_pose[:, [6, 3, 4, 5]]
@@ -139,11 +133,6 @@ def reference_pose_bytes(*, stamp: Time, frame_id: str, motion_name: str, frame:
         motion_name=motion_name, frame=frame, body_names=smpl.BODY_NAMES,
         body_pose=np.concatenate([body_pos, np.asarray(body_quat)[:, [1, 2, 3, 0]]], axis=1),
         body_twist=np.concatenate([lin_vel, ang_vel], axis=1)))
-
-
-def reference_wire(data: bytes) -> ReferenceWire:
-    """Return the fields of a ReferencePose taken raw (``raw=True``) from its CDR bytes."""
-    return decode_reference(data)
 
 
 def joint_state_msg(state: HumanoidStateArrays, stamp: Time) -> JointState:

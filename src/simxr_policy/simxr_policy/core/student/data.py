@@ -92,7 +92,6 @@ def read_bag(path: Path, rig: Rig, view_size: tuple[int, int], name: str = '',
     view invalid (zeros). Raises PolicyInputError when the bag has no headset pose.
     """
     pre = rig_preprocessors(rig)
-    sized: list[dict] = [{} for _ in pre]   # per camera: the pipeline of each image size
     cams = {f'/headset/{c.name}/image_raw': i for i, c in enumerate(rig.cameras)}
     with BagSource(str(path)) as bag:
         if POSE_TOPIC not in bag.topics:
@@ -117,10 +116,8 @@ def read_bag(path: Path, rig: Rig, view_size: tuple[int, int], name: str = '',
             else:
                 k = cams[topic]
                 raw = np.asarray(msg.data, dtype=np.uint8).reshape(msg.height, msg.width)
-                size = (int(msg.width), int(msg.height))
-                if size not in sized[k]:
-                    sized[k][size] = pre[k].for_raw_size(*size)
-                images.setdefault(stamp, {})[k] = downscale(sized[k][size](raw), view_size)
+                view = pre[k].for_raw_size(msg.width, msg.height)(raw)
+                images.setdefault(stamp, {})[k] = downscale(view, view_size)
     stamps = np.array(sorted(poses), dtype=np.int64)
     if len(stamps) < 2:
         raise PolicyInputError(f'bag {path} has {len(stamps)} headset poses; a sequence needs '
