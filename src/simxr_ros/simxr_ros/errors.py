@@ -7,3 +7,7 @@ class RosLayerError(Exception):
 
 class ParameterTypeError(RosLayerError, TypeError):
     """A parameter was given a value of the wrong type (``-p name:=value``, a params file)."""
+
+
+class CdrError(RosLayerError, ValueError):
+    """Bytes taken from a topic are not the plain CDR the reader expects."""

@@ -21,6 +21,7 @@ import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
+from rclpy.serialization import serialize_message
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness
 from rosbags.interfaces import QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -360,7 +361,7 @@ def test_time_jumps_reset_once(headset_bag, ros_context):
             img = Image(height=cam.height, width=cam.width, encoding='mono8', step=cam.width,
                         data=bytes(cam.height * cam.width))
             img.header.stamp = pose.header.stamp
-            node.on_image(c, img)
+            node.on_image_bytes(c, serialize_message(img))
 
     try:
         for k in range(3):

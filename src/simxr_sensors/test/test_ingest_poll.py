@@ -4,6 +4,7 @@ from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Image
 from simxr_ros.stamps import stamp_msg
 from simxr_sensors.core.rig import find_rig
@@ -17,7 +18,7 @@ def _image(cam, stamp):
     msg = Image(height=cam.height, width=cam.width, encoding='mono8', step=cam.width)
     msg.header.stamp = stamp_msg(stamp)
     msg.data = np.zeros(cam.width * cam.height, np.uint8).tobytes()
-    return msg
+    return serialize_message(msg)   # the subscription takes the bytes
 
 
 def _pose(stamp):
@@ -35,10 +36,10 @@ def test_poll_timer_runs_while_a_set_is_open(ros_context, only_open):
         cams = find_rig('quest2').cameras
         assert node._poll_timer.is_canceled() == only_open     # idle: nothing to finalize
         node.on_pose(_pose(T0))
-        node.on_image(0, _image(cams[0], T0))                   # a set opens
+        node.on_image_bytes(0, _image(cams[0], T0))                   # a set opens
         assert not node._poll_timer.is_canceled() and node.sync.open_sets == 1
         for i in range(1, len(cams)):
-            node.on_image(i, _image(cams[i], T0))               # and completes
+            node.on_image_bytes(i, _image(cams[i], T0))               # and completes
         assert node.stats.published == 1 and node.sync.open_sets == 0
         assert node._poll_timer.is_canceled() == only_open
         node.start_calibration(5.0)                             # its timeout needs the poll

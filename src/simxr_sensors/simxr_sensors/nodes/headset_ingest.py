@@ -17,8 +17,9 @@ Services: ``~/calibrate`` (simxr_msgs/srv/Calibrate; waits for the wearer to sta
 then applies and saves the calibration), ``~/clear_calibration`` and ``~/reset``
 (std_srvs/Trigger). With ``calibrate_on_start`` the node calibrates once at start.
 
-Pipeline per image: stamp order -> encoding/size -> preprocess (core.preprocess) -> the
-synchronizer (core.sync). Per pose: NaN/Inf, quaternion norm, stamp order, jumps
+Pipeline per image: its bytes read (core.image_cdr; images and camera infos are taken raw)
+-> stamp order -> encoding/size -> preprocess (core.preprocess) -> the synchronizer
+(core.sync). Per pose: NaN/Inf, quaternion norm, stamp order, jumps
 (core.validate) -> REP-103 (core.frames) -> calibration detector and the synchronizer. An
 observation's pose has the calibration's floor offset added to z. The twist, the latency
 statistics and the calibration runs are core modules (``core.twist``, ``core.latency``,
@@ -46,6 +47,7 @@ from simxr_ros.stamps import NANO, stamp_msg, stamp_ns
 from simxr_sensors.core.calibration import CalibrationResult, load_calibration
 from simxr_sensors.core.calibration_session import CalibrationOutcome, CalibrationSession
 from simxr_sensors.core.frames import get_convention
+from simxr_sensors.core.image_cdr import decode_camera_info_size, decode_image, ImageWire
 from simxr_sensors.core.ingest import (IngestConfig, IngestStats, problem_message,
                                        ProblemTracker, STAGES)
 from simxr_sensors.core.latency import LatencyStats
@@ -109,10 +111,13 @@ class HeadsetIngestNode(Node):
             info_topic = cfg.camera_info_topic.format(rig=self.rig.name, camera=name)
             self.image_topics.append(image_topic)
             self.info_topics.append(info_topic)
+            # Taken raw and read by core.image_cdr: the pixels stay in the message bytes.
             self.create_subscription(Image, image_topic, self.guard(
-                lambda msg, i=i: self.on_image(i, msg)), qos, callback_group=group())
+                lambda data, i=i: self.on_image_bytes(i, data)), qos, callback_group=group(),
+                raw=True)
             self.create_subscription(CameraInfo, info_topic, self.guard(
-                lambda msg, i=i: self.on_camera_info(i, msg)), qos, callback_group=group())
+                lambda data, i=i: self.on_camera_info_bytes(i, data)), qos,
+                callback_group=group(), raw=True)
         if cfg.reset_topic:
             self.create_subscription(Header, cfg.reset_topic, self.guard(self.on_time_jump), 10,
                                      callback_group=group())
@@ -152,12 +157,22 @@ class HeadsetIngestNode(Node):
         self.get_logger().warning(f'rejected {stream}: {exc}', throttle_duration_sec=1.0)
 
     # ---- inputs ------------------------------------------------------------------------
-    def on_image(self, index: int, msg: Image) -> None:
+    def on_image_bytes(self, index: int, data: bytes) -> None:
+        """Read one camera frame's CDR bytes and hand it on (a malformed one is rejected)."""
+        try:
+            image = decode_image(data)
+        except Rejected as exc:
+            self.stats.images[self.names[index]] += 1
+            self._reject(self.names[index], exc)
+            return
+        self.on_image(index, image)
+
+    def on_image(self, index: int, msg: ImageWire) -> None:
         """Validate, preprocess and synchronize one camera frame."""
         t0 = time.monotonic()
         name = self.names[index]
         self.stats.images[name] += 1
-        stamp = stamp_ns(msg.header.stamp)
+        stamp = msg.stamp_ns
         try:
             self.orders[index].check(stamp)
         except TimeJump as exc:
@@ -183,14 +198,15 @@ class HeadsetIngestNode(Node):
         self.latency.add('preprocess', t2 - t1)
         self._emit(self.sync.add_frame(index, stamp, view, t0))
 
-    def on_camera_info(self, index: int, msg: CameraInfo) -> None:
+    def on_camera_info_bytes(self, index: int, data: bytes) -> None:
         """Check a camera's info against the rig (its size, where native size is required)."""
         name = self.names[index]
         self.stats.camera_infos[name] += 1
         if not self.config.validate.require_native_size:
             return   # images of another size are resized, their info with them
         try:
-            check_size(msg.width, msg.height, self.preprocessors[index].raw_size,
+            info = decode_camera_info_size(data)
+            check_size(info.width, info.height, self.preprocessors[index].raw_size,
                        f'{name} camera_info')
         except Rejected as exc:
             self._reject(f'{name} camera_info', exc)
