@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from simxr_policy.core.networks import ActorCritic, NetworkConfig, RunningNorm
 from simxr_policy.core.ppo import (adapt_learning_rate, compute_gae, learning_rate, ppo_update,
-                                   PPOConfig, RolloutBuffer)
+                                   PPOConfig, RolloutBuffer, smoothness_loss)
 from simxr_policy.errors import PolicyConfigError
 import torch
 
@@ -91,6 +91,42 @@ def test_ppo_improves_a_contextual_bandit():
         ppo_update(model, opt, buf.flat(adv, ret), cfg)
         means.append(np.mean(rewards))
     assert np.mean(means[-5:]) > np.mean(means[:5]) + 0.3
+
+
+def test_next_obs_pairs_stay_inside_episodes():
+    buf = RolloutBuffer(3, 2, 1, 1)
+    for t in range(3):
+        done = torch.tensor([float(t == 0), 0.0])   # env 0's episode ends at tick 0
+        buf.add(t, torch.tensor([[t], [10.0 + t]]), torch.zeros(2, 1), torch.zeros(2),
+                torch.zeros(2), done, torch.zeros(2))
+    flat = buf.flat(torch.zeros(3, 2), torch.zeros(3, 2))
+    # rows t * N + env: (0, 0) ends its episode, (2, *) is the rollout's last tick
+    assert flat['has_next'].tolist() == [0.0, 1.0, 1.0, 1.0, 0.0, 0.0]
+    assert flat['next_obs'][1, 0] == 11.0 and flat['next_obs'][2, 0] == 2.0
+
+
+def test_smoothness_loss_makes_the_mean_action_smoother():
+    """CAPS' term alone: the mean action's change between paired observations shrinks."""
+    torch.manual_seed(0)
+    model = ActorCritic(3, 2, NetworkConfig(actor_hidden=(32,), critic_hidden=(8,)))
+    with torch.no_grad():
+        model.actor[-1].weight.mul_(100.0)   # a policy that jumps between nearby states
+    obs = torch.randn(256, 3)
+    nxt = obs + 0.3 * torch.randn(256, 3)
+    has = torch.ones(256)
+    with torch.no_grad():
+        before = float(smoothness_loss(model, model.actor(obs), nxt, has))
+    opt = torch.optim.Adam(model.actor.parameters(), lr=1e-2)
+    for _ in range(50):
+        loss = smoothness_loss(model, model.actor(obs), nxt, has)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    with torch.no_grad():
+        assert float(smoothness_loss(model, model.actor(obs), nxt, has)) < 0.2 * before
+        assert float(smoothness_loss(model, model.actor(obs), nxt, torch.zeros(256))) == 0.0
+    with pytest.raises(PolicyConfigError, match='smooth_coef'):
+        PPOConfig(smooth_coef=-1.0)
 
 
 def test_adaptive_learning_rate_follows_the_kl():

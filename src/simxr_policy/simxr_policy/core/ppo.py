@@ -10,6 +10,7 @@ adding ``gamma V(final_obs)`` to their last reward before GAE.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 
 from simxr_policy.core.networks import ActorCritic
 from simxr_policy.errors import PolicyConfigError
@@ -38,6 +39,11 @@ class PPOConfig:
         vf_coef, ent_coef: value loss and entropy weights.
         max_grad_norm: global gradient norm clip.
         min_log_std: lower bound on the learned log standard deviation.
+        smooth_coef: weight of the temporal smoothness loss of CAPS (Mysore et al., ICRA
+            2021): the mean squared change of the *mean* action between successive ticks of
+            an episode. A reward on the sampled actions' change would mostly charge the
+            exploration noise (2 sigma^2 a hinge, which the policy cannot change); this term
+            regularizes what the deterministic policy does. 0 turns it off.
 
     """
 
@@ -56,6 +62,7 @@ class PPOConfig:
     ent_coef: float = 0.0
     max_grad_norm: float = 1.0
     min_log_std: float = -3.0
+    smooth_coef: float = 0.0
 
     def __post_init__(self) -> None:
         """Check ranges."""
@@ -69,6 +76,8 @@ class PPOConfig:
                 self.target_kl > 0.0):
             raise PolicyConfigError('PPOConfig.lr, clip and target_kl must be > 0, lr_final '
                                     '>= 0')
+        if not (math.isfinite(self.smooth_coef) and self.smooth_coef >= 0.0):
+            raise PolicyConfigError(f'PPOConfig.smooth_coef = {self.smooth_coef} must be >= 0')
         if self.lr_schedule not in ('adaptive', 'linear'):
             raise PolicyConfigError(f'PPOConfig.lr_schedule = {self.lr_schedule!r}; use '
                                     "'adaptive' or 'linear'")
@@ -131,11 +140,26 @@ class RolloutBuffer:
         self.rewards[t], self.dones[t], self.values[t] = reward, done, value
 
     def flat(self, advantages: torch.Tensor, returns: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Return the rollout as (T * N, ...) tensors with advantages and returns."""
+        """
+        Return the rollout as (T * N, ...) tensors with advantages and returns.
+
+        ``next_obs`` is each tick's successor in the same episode where ``has_next`` is 1
+        (not after an episode's end, nor after the rollout's last tick).
+        """
         n = self.steps * self.num_envs
+        next_obs = torch.cat([self.obs[1:], self.obs[-1:]])
+        has_next = torch.cat([1.0 - self.dones[:-1], torch.zeros_like(self.dones[-1:])])
         return {'obs': self.obs.reshape(n, -1), 'actions': self.actions.reshape(n, -1),
                 'logprobs': self.logprobs.reshape(n), 'values': self.values.reshape(n),
-                'advantages': advantages.reshape(n), 'returns': returns.reshape(n)}
+                'advantages': advantages.reshape(n), 'returns': returns.reshape(n),
+                'next_obs': next_obs.reshape(n, -1), 'has_next': has_next.reshape(n)}
+
+
+def smoothness_loss(model: ActorCritic, mean: torch.Tensor, next_obs: torch.Tensor,
+                    has_next: torch.Tensor) -> torch.Tensor:
+    """CAPS' temporal term: mean over action dims and valid pairs of (mu(s') - mu(s))^2."""
+    change = (model.actor(next_obs) - mean).pow(2).mean(-1)
+    return (change * has_next).sum() / has_next.sum().clamp(min=1.0)
 
 
 def ppo_update(model: ActorCritic, optimizer: torch.optim.Optimizer,
@@ -151,7 +175,7 @@ def ppo_update(model: ActorCritic, optimizer: torch.optim.Optimizer,
     n = batch['obs'].shape[0]
     size = max(n // config.minibatches, 1)
     stats = {'policy_loss': 0.0, 'value_loss': 0.0, 'entropy': 0.0, 'approx_kl': 0.0,
-             'clip_frac': 0.0}
+             'clip_frac': 0.0, 'smooth_loss': 0.0}
     count = 0
     for _ in range(config.epochs):
         # Minibatch order from the CPU generator on every device (one RNG stream to save).
@@ -175,9 +199,13 @@ def ppo_update(model: ActorCritic, optimizer: torch.optim.Optimizer,
                 clipped = old + (value - old).clamp(-config.value_clip, config.value_clip)
                 value_loss = 0.5 * torch.max((value - ret).pow(2), (clipped - ret).pow(2)).mean()
             entropy = dist.entropy().sum(-1).mean()
+            smooth = smoothness_loss(model, dist.mean, batch['next_obs'][idx],
+                                     batch['has_next'][idx]) if config.smooth_coef else \
+                torch.zeros(())
             loss = config.vf_coef * value_loss
             if train_actor:
-                loss = loss + policy_loss - config.ent_coef * entropy
+                loss = loss + policy_loss - config.ent_coef * entropy + \
+                    config.smooth_coef * smooth
             optimizer.zero_grad()
             loss.backward()
             nn.utils.clip_grad_norm_(model.parameters(), config.max_grad_norm)
@@ -190,5 +218,6 @@ def ppo_update(model: ActorCritic, optimizer: torch.optim.Optimizer,
             stats['policy_loss'] += float(policy_loss.detach())
             stats['value_loss'] += float(value_loss.detach())
             stats['entropy'] += float(entropy.detach())
+            stats['smooth_loss'] += float(smooth.detach())
             count += 1
     return {k: v / max(count, 1) for k, v in stats.items()}
