@@ -5,7 +5,6 @@ import pytest
 from simxr_policy.core.env import absolute_action_scale, EnvConfig, ImitationEnv
 from simxr_policy.core.evaluate import evaluate
 from simxr_policy.core.observations import observation_size
-from simxr_policy.core.reward import RewardConfig
 from simxr_policy.core.sampler import HardNegativeSampler, SamplerConfig
 from simxr_policy.errors import PolicyConfigError
 from simxr_sim.core.reference import build_library
@@ -24,25 +23,6 @@ def test_zero_residual_is_the_pd_baseline(library):
         targets = env.targets(np.zeros((2, 69)))
         np.testing.assert_array_equal(targets[0], library[TINY_MOTIONS[0]].hinge_pos[4])
         np.testing.assert_array_equal(targets[1], library[TINY_MOTIONS[1]].hinge_pos[8])
-
-
-def test_action_rate_charges_the_residual_change_not_the_reference(library):
-    rng = np.random.default_rng(0)
-    reward = RewardConfig(w_action_rate=1.0)
-    cfg = EnvConfig(num_envs=2, num_workers=1, reward=reward)
-    with ImitationEnv(cfg, library, auto_reset=False) as env:
-        env.reset(np.arange(2), np.array([1, 1]), np.array([3, 3]))
-        first = env.step(np.full((2, 69), 0.5), rng)
-        assert (first.terms['action_rate'] == 0).all()  # no previous action yet
-        steady = env.step(np.full((2, 69), 0.5), rng)  # same residual on a walking reference
-        np.testing.assert_allclose(steady.terms['action_rate'], 0.0, atol=1e-12)
-        action = np.full((2, 69), 0.5)
-        action[1, :3] += 0.4
-        moved = env.step(action, rng).terms['action_rate']
-        step = cfg.residual_scale
-        np.testing.assert_allclose(moved, [0.0, -3 * (0.4 * step) ** 2], atol=1e-12)
-        env.reset(np.array([1]), np.array([1]), np.array([3]))
-        assert env.step(action, rng).terms['action_rate'][1] == 0  # reset: first tick again
 
 
 def test_step_shapes_resets_and_truncation(library):

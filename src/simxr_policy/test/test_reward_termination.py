@@ -38,20 +38,6 @@ def test_terms_decrease_with_error_and_power_is_clipped():
     assert p[0] == -rw.RewardConfig().power_clip
 
 
-def test_action_rate_is_off_by_default_clipped_and_skips_first_ticks():
-    rng = np.random.default_rng(3)
-    f = _frame(rng, 3)
-    change = np.full((3, 69), 0.05)
-    change[2] = np.nan  # an episode's first tick
-    zeros = np.zeros((3, 69))
-    assert (rw.reward_terms(f, f, zeros, zeros, residual_change=change)['action_rate'] == 0).all()
-    on = rw.RewardConfig(w_action_rate=2.0, action_rate_clip=0.3)
-    term = rw.reward_terms(f, f, zeros, zeros, on, change)['action_rate']
-    np.testing.assert_allclose(term, [-2.0 * 69 * 0.05 ** 2, -2.0 * 69 * 0.05 ** 2, 0.0])
-    big = rw.reward_terms(f, f, zeros, zeros, on, np.ones((3, 69)))['action_rate']
-    np.testing.assert_allclose(big, -0.3)
-
-
 def test_rotation_angle():
     a = axis_angle_to_mat(np.array([[0.0, 0.0, 0.3]]))
     np.testing.assert_allclose(rw.rotation_angle(a, np.eye(3)[None]), [0.3])

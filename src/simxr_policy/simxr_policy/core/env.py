@@ -214,8 +214,6 @@ class ImitationEnv:
         self.frame = np.zeros(n, dtype=np.int64)
         self.ticks = np.zeros(n, dtype=np.int64)
         self.returns = np.zeros(n)  # summed reward of each running episode
-        # residual of each env's last tick (NaN after a reset: the action-rate term skips it)
-        self._last_residual = np.full((n, smpl.NUM_DOF), np.nan)
         self._abs_scale = absolute_action_scale()
         self._bodies = config.tracked_indices
         #: termination distance (m) of the next ticks: a trainer's curriculum may change it
@@ -265,7 +263,6 @@ class ImitationEnv:
         self.physics.reset(env_ids, **self._table.reset_arrays(motion, frames))
         self.motion[env_ids], self.frame[env_ids], self.ticks[env_ids] = motion, frames, 0
         self.returns[env_ids] = 0.0
-        self._last_residual[env_ids] = np.nan
 
     def sample_starts(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Draw ``n`` (motion, start frame) pairs from the sampler."""
@@ -310,18 +307,14 @@ class ImitationEnv:
 
     def step_targets(self, targets: np.ndarray, rng: np.random.Generator) -> StepOutput:
         """Run one tick from PD targets (N, 69) in rad (a policy that outputs targets)."""
-        targets = np.asarray(targets, dtype=np.float64)
-        residual = targets - self.reference_hinges(self.frame + 1)
-        residual_change = residual - self._last_residual
-        self._last_residual = residual
-        diverged = self.physics.step(targets)
+        diverged = self.physics.step(np.asarray(targets, dtype=np.float64))
         self.frame += 1
         self.ticks += 1
         self.state = state = self.physics.read_state()
         sim = body_frame(state)
         ref = self.reference(self.frame)
         terms = reward_lib.reward_terms(sim, ref, state.joint_torque, state.joint_vel,
-                                        self.config.reward, residual_change)
+                                        self.config.reward)
         distance = termination.max_body_distance(sim.pos, ref.pos)
         failed = (distance > self.max_distance) | diverged
         num_frames = self._table.num_frames[self.motion]

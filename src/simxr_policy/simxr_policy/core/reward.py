@@ -2,18 +2,11 @@
 The PHC imitation reward as named terms, batched over environments.
 
 ``r = w_pos exp(-k_pos mean_b |dp|^2) + w_rot exp(-k_rot mean_b dtheta^2)
-+ w_vel exp(-k_vel mean_b |dv|^2) + w_ang exp(-k_ang mean_b |dw|^2) - w_power sum |tau qdot|
-- w_action_rate sum_j (d residual_j)^2``
++ w_vel exp(-k_vel mean_b |dv|^2) + w_ang exp(-k_ang mean_b |dw|^2) - w_power sum |tau qdot|``
 
 with the differences taken in the world frame between the simulated humanoid after a tick
 and the reference frame of that tick (PHC's defaults below; figures in
 ``shared/notes/humanoid-rigs-metrics.md``). ``dtheta`` is the angle of ``R_ref R^T``.
-
-The action-rate term is not PHC's (its weight is 0 by default): ``d residual`` is the tick's
-change of the PD targets *beyond the reference's own change* (targets minus the reference
-hinge angles they were set for), so following the motion costs nothing. It is there because
-the trained imitators vibrate: their residuals change by ~0.04 rad per hinge per tick and
-their feet slide ~20x faster in contact than the reference's (issue 10).
 """
 
 from __future__ import annotations
@@ -25,7 +18,7 @@ import numpy as np
 from simxr_policy.core.observations import BodyFrame
 from simxr_policy.errors import PolicyConfigError
 
-TERMS = ('pos', 'rot', 'vel', 'ang_vel', 'power', 'action_rate')
+TERMS = ('pos', 'rot', 'vel', 'ang_vel', 'power')
 
 
 @dataclass(frozen=True)
@@ -41,9 +34,6 @@ class RewardConfig:
         w_power: weight of the power penalty sum |tau * qdot| (1/W).
         power_clip: the penalty is clipped to this value so one violent tick cannot swamp
             the imitation terms.
-        w_action_rate: weight of the action-rate penalty sum_j (d residual_j)^2 (1/rad^2);
-            0 (PHC) turns it off.
-        action_rate_clip: the action-rate penalty is clipped to this value.
 
     """
 
@@ -57,8 +47,6 @@ class RewardConfig:
     k_ang_vel: float = 0.1
     w_power: float = 0.0005
     power_clip: float = 0.5
-    w_action_rate: float = 0.0
-    action_rate_clip: float = 0.5
 
     def __post_init__(self) -> None:
         """Check that every weight and scale is finite and >= 0."""
@@ -75,14 +63,12 @@ def rotation_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def reward_terms(sim: BodyFrame, ref: BodyFrame, joint_torque: np.ndarray,
-                 joint_vel: np.ndarray, config: RewardConfig = RewardConfig(),
-                 residual_change: np.ndarray | None = None) -> dict[str, np.ndarray]:
+                 joint_vel: np.ndarray, config: RewardConfig = RewardConfig()
+                 ) -> dict[str, np.ndarray]:
     """
-    Weighted terms (N,) by name (``TERMS``); the reward is their sum (penalties are negative).
+    Weighted terms (N,) by name (``TERMS``); the reward is their sum (power is negative).
 
-    ``joint_torque`` and ``joint_vel`` are (N, 69) in N m and rad/s. ``residual_change``
-    (N, 69) rad is the tick's change of the residual (see the module); rows of NaN (an
-    episode's first tick, which has no previous action) and ``None`` cost nothing.
+    ``joint_torque`` and ``joint_vel`` are (N, 69) in N m and rad/s.
     """
     c = config
     dp = np.mean(np.sum((ref.pos - sim.pos) ** 2, axis=-1), axis=-1)
@@ -97,18 +83,7 @@ def reward_terms(sim: BodyFrame, ref: BodyFrame, joint_torque: np.ndarray,
         'vel': c.w_vel * np.exp(-c.k_vel * dv),
         'ang_vel': c.w_ang_vel * np.exp(-c.k_ang_vel * dw),
         'power': -power,
-        'action_rate': -action_rate_penalty(residual_change, len(dp), c),
     }
-
-
-def action_rate_penalty(residual_change: np.ndarray | None, n: int,
-                        config: RewardConfig) -> np.ndarray:
-    """Return the action-rate penalty (N,) >= 0: clipped weighted sum of squares, NaN rows 0."""
-    if residual_change is None or config.w_action_rate == 0.0:
-        return np.zeros(n)
-    squares = np.sum(np.asarray(residual_change) ** 2, axis=-1)
-    return np.minimum(config.w_action_rate * np.nan_to_num(squares, nan=0.0),
-                      config.action_rate_clip)
 
 
 def total_reward(terms: dict[str, np.ndarray]) -> np.ndarray:
