@@ -6,7 +6,7 @@ The core keeps stamps as integer nanoseconds and quaternions ``wxyz``; geometry_
 """
 
 import array
-from typing import Sequence
+from typing import Optional, Sequence
 
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Twist, Vector3
 import numpy as np
@@ -22,6 +22,26 @@ def mono_image_msg(view: np.ndarray, frame_id: str, stamp: int) -> Image:
     msg.header.stamp = stamp_msg(stamp)
     msg.data = array.array('B', view.tobytes())
     return msg
+
+
+def view_msgs(views: Sequence[Optional[np.ndarray]], stamps: Sequence[Optional[int]],
+              zero_views: Sequence[Image], set_stamp: int) -> tuple[list[Image], list[bool]]:
+    """
+    Return an observation's view Images and their validity, in rig order.
+
+    A missing view (``None``) is the camera's zero view of the policy's size, stamped with the
+    set; ``zero_views`` (one per camera, its frame_id set) are reused. A present view keeps its
+    camera's stamp and the zero view's frame_id.
+    """
+    msgs, valid = [], []
+    for view, stamp, zero in zip(views, stamps, zero_views):
+        if view is None:
+            zero.header.stamp = stamp_msg(set_stamp)
+            msgs.append(zero)
+        else:
+            msgs.append(mono_image_msg(view, zero.header.frame_id, stamp))
+        valid.append(view is not None)
+    return msgs, valid
 
 
 def pose_stamped_arrays(msg: PoseStamped) -> tuple[int, np.ndarray, np.ndarray]:

@@ -301,17 +301,10 @@ class HeadsetIngestNode(Node):
         msg.header.frame_id = self.config.world_frame_id
         msg.headset_pose = convert.pose_msg(position, quat)
         msg.headset_twist = convert.twist_msg(*self.twist.update(obs.stamp_ns, position, quat))
-        views = []
-        for i, frame in enumerate(obs.frames):
-            if frame is None or frame.payload is None:
-                zero = self._zero_views[i]
-                zero.header.stamp = msg.header.stamp
-                views.append(zero)
-            else:
-                views.append(convert.mono_image_msg(
-                    frame.payload, self.preprocessors[i].output_model.frame_id, frame.stamp_ns))
-        msg.views = views
-        msg.view_valid = [f is not None and f.payload is not None for f in obs.frames]
+        msg.views, msg.view_valid = convert.view_msgs(
+            [None if f is None else f.payload for f in obs.frames],
+            [None if f is None else f.stamp_ns for f in obs.frames], self._zero_views,
+            obs.stamp_ns)
         self.pub.publish(msg)
         self._sequence += 1
         self.stats.published += 1
