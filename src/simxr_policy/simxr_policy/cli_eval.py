@@ -25,7 +25,7 @@ import sys
 import numpy as np
 from simxr_eval.core.aggregate import aggregate, per_joint_table, summary_table, TABLE_LEGEND
 from simxr_policy.cli_student import add_eval_bags
-from simxr_policy.core.evaluate import EvalResult, Trajectory
+from simxr_policy.core.evaluate import by_collection, by_kind, EvalResult, Trajectory
 from simxr_policy.core.imitator import evaluate_imitator, Imitator
 from simxr_policy.core.shipped import shipped_checkpoint
 from simxr_policy.errors import PolicyError
@@ -87,10 +87,12 @@ def run_imitator(args: argparse.Namespace) -> int:
                 imitator, library, pd_baseline=True, progress=bar.update)
     print(f'\n{len(library.names)} motions, 0.5 m, deterministic, no external force')
     rows = {name: result.summary() for name, result in results.items()}
-    groups = {name: by_collection(result) for name, result in results.items()}
-    if len(groups['imitator']) > 1:  # e.g. Bandai's dataset-1 and dataset-2
-        rows.update({f'{name} {c}': part.summary() for name, parts in groups.items()
-                     for c, part in parts.items()})
+    splits = {'by_collection': {n: by_collection(r) for n, r in results.items()},
+              'by_kind': {n: by_kind(r) for n, r in results.items()}}
+    for groups in splits.values():   # e.g. Bandai's dataset-1 and dataset-2; in place
+        if len(groups['imitator']) > 1:
+            rows.update({f'{name} {c}': part.summary() for name, parts in groups.items()
+                         for c, part in parts.items()})
     print(summary_table({**rows, 'PHC (AMASS, pub.)': PHC_AMASS}, name_width=28))
     print(TABLE_LEGEND)
     print('\nimitator per joint (mm):')
@@ -98,8 +100,8 @@ def run_imitator(args: argparse.Namespace) -> int:
     report = {'checkpoint': str(path), 'iteration': meta.get('iteration'),
               'training_ticks': meta.get('global_ticks'), 'motions': list(args.motions),
               **{k: v.as_dict() for k, v in results.items()},
-              'by_collection': {k: {c: part.summary() for c, part in parts.items()}
-                                for k, parts in groups.items()}}
+              **{split: {k: {c: part.summary() for c, part in parts.items()}
+                         for k, parts in groups.items()} for split, groups in splits.items()}}
     (out / 'results.json').write_text(json.dumps(report, indent=2))
     plot = plot_per_motion(results, out / 'per_motion.png')
     videos = [render_side_by_side(results['imitator'].trajectories[c], library, c, humanoid,
@@ -108,14 +110,6 @@ def run_imitator(args: argparse.Namespace) -> int:
     print(f'\nwrote {out / "results.json"}, {plot}' +
           ''.join(f', {v}' for v in videos))
     return 0
-
-
-def by_collection(result: EvalResult) -> dict[str, EvalResult]:
-    """Split ``result`` by the collection a motion's name starts with (``dataset-1_...``)."""
-    parts: dict[str, list] = {}
-    for m in result.motions:
-        parts.setdefault(m.name.split('_', 1)[0] if '_' in m.name else '', []).append(m)
-    return {c: EvalResult(tuple(ms)) for c, ms in sorted(parts.items())}
 
 
 def plot_per_motion(results: dict[str, EvalResult], path: Path) -> Path:

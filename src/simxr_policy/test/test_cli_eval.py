@@ -53,18 +53,22 @@ def test_the_shipped_config_parses():
     assert config.val_motions == ('@out/motions/bandai/val.txt',)
 
 
-def test_results_split_by_collection():
+def test_results_split_by_collection_and_kind():
     from simxr_eval.core.episode import evaluate_episode
-    from simxr_policy.cli_eval import by_collection
-    from simxr_policy.core.evaluate import EvalResult, MotionResult
+    from simxr_policy.core.evaluate import by_collection, by_kind, EvalResult, MotionResult
     import numpy as np
     pos = np.zeros((5, 24, 3))
     far = pos + np.array([0.0, 0.0, 1.0])  # the reference a metre away: every rule fails
-    motions = tuple(MotionResult(name, 5 / 30, evaluate_episode(pos, ref, name=name))
-                    for name, ref in (('dataset-1_bow', pos), ('dataset-2_walk', pos),
-                                      ('dataset-2_run', far)))
+    motions = tuple(MotionResult(name, 5 / 30, evaluate_episode(pos, ref, name=name), speed)
+                    for name, ref, speed in (('dataset-1_bow', pos, 0.05),
+                                             ('dataset-2_walk', pos, 0.3),
+                                             ('dataset-2_run', far, 2.5)))
     parts = by_collection(EvalResult(motions))
     assert list(parts) == ['dataset-1', 'dataset-2']
     assert parts['dataset-1'].summary()['success_rate'] == 1.0
     assert parts['dataset-2'].summary()['success_rate'] == 0.5
     assert parts['dataset-2'].summary()['num_motions'] == 2
+    kinds = by_kind(EvalResult(motions))
+    assert {k: v.summary()['num_motions'] for k, v in kinds.items()} == {
+        'in place': 1, 'locomotion': 2}
+    assert kinds['locomotion'].summary()['success_rate'] == 0.5

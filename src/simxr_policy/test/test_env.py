@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from simxr_policy.core.env import absolute_action_scale, EnvConfig, ImitationEnv
-from simxr_policy.core.evaluate import evaluate
+from simxr_policy.core.evaluate import evaluate, LOCOMOTION_SPEED_MPS
 from simxr_policy.core.observations import observation_size
 from simxr_policy.core.sampler import HardNegativeSampler, SamplerConfig
 from simxr_policy.errors import PolicyConfigError
@@ -105,6 +105,8 @@ def test_evaluate_reports_every_motion(library):
     assert 0.0 <= summary['success_rate'] <= 1.0
     assert 0.0 < summary['mean_time_up_s'] <= 1.0
     assert 0.0 < summary['g_mpjpe_mm'] < 500.0
+    stand, walk = (m.reference_speed_mps for m in result.motions)
+    assert stand < 0.1 < LOCOMOTION_SPEED_MPS < walk   # the split: in place, locomotion
 
 
 def test_evaluate_plays_past_the_strict_rule_and_matches_the_env_termination(library):

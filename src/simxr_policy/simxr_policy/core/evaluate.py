@@ -10,6 +10,12 @@ all at 0.5 m), and the errors (E_g-mpjpe, E_mpjpe, E_pa-mpjpe, E_vel, E_acc over
 failure. A motion is played until its last frame, until the physics diverged (every rule
 fails there), or until every rule has failed (nothing left to judge). Summaries pool frames
 over motions (``simxr_eval.core.aggregate``).
+
+Results split by collection (the name's prefix, Bandai's ``dataset-1``/``dataset-2``) and by
+kind: *locomotion* where the reference's pelvis moves at ``LOCOMOTION_SPEED_MPS`` or more on
+average over the floor (walks, runs, turns), *in place* otherwise. The split shows what the
+headline hides: on the flat Bandai val clips the stage-2 imitator keeps 78% of the in-place
+clips and none of the 28 locomotion clips (issue 10).
 """
 
 from __future__ import annotations
@@ -23,9 +29,12 @@ from simxr_eval.core.aggregate import aggregate, failed as failed_episodes
 from simxr_eval.core.episode import EpisodeResult, evaluate_episode, MetricsConfig
 from simxr_policy.core.env import ImitationEnv
 from simxr_sim.core.humanoid import smpl
+from simxr_sim.core.reference import ReferenceTrack
 
 Policy = Callable[[np.ndarray], np.ndarray]
 _HEAD = smpl.body_index(smpl.HEAD_BODY)
+#: mean horizontal pelvis speed of a reference (m/s) from which its motion counts as locomotion
+LOCOMOTION_SPEED_MPS = 0.3
 
 
 @dataclass(frozen=True)
@@ -35,6 +44,8 @@ class MotionResult:
     name: str
     duration_s: float
     episode: EpisodeResult
+    #: the reference's mean horizontal pelvis speed (m/s): locomotion or in place
+    reference_speed_mps: float = float('nan')
 
     @property
     def success(self) -> bool:
@@ -48,7 +59,8 @@ class MotionResult:
 
     def as_dict(self) -> dict:
         """Return the episode's figures with the motion's duration (JSON-serializable)."""
-        return {**self.episode.as_dict(), 'duration_s': self.duration_s}
+        return {**self.episode.as_dict(), 'duration_s': self.duration_s,
+                'reference_speed_mps': self.reference_speed_mps}
 
 
 @dataclass(frozen=True)
@@ -101,6 +113,28 @@ class EvalResult:
                 'motions': [m.as_dict() for m in self.motions]}
 
 
+def reference_speed(track: ReferenceTrack) -> float:
+    """Return the mean horizontal speed (m/s) of ``track``'s pelvis."""
+    return float(np.linalg.norm(track.body_lin_vel[:, 0, :2], axis=-1).mean())
+
+
+def by_collection(result: EvalResult) -> dict[str, EvalResult]:
+    """Split ``result`` by the collection a motion's name starts with (``dataset-1_...``)."""
+    parts: dict[str, list] = {}
+    for m in result.motions:
+        parts.setdefault(m.name.split('_', 1)[0] if '_' in m.name else '', []).append(m)
+    return {c: EvalResult(tuple(ms)) for c, ms in sorted(parts.items())}
+
+
+def by_kind(result: EvalResult) -> dict[str, EvalResult]:
+    """Split ``result`` into 'in place' and 'locomotion' motions (the module docstring)."""
+    parts: dict[str, list] = {}
+    for m in result.motions:
+        kind = 'locomotion' if m.reference_speed_mps >= LOCOMOTION_SPEED_MPS else 'in place'
+        parts.setdefault(kind, []).append(m)
+    return {k: EvalResult(tuple(ms)) for k, ms in sorted(parts.items())}
+
+
 def metrics_config(env: ImitationEnv) -> MetricsConfig:
     """Return the scoring settings of ``env``'s humanoid (rate, height scale)."""
     h = env.config.humanoid
@@ -132,7 +166,7 @@ def evaluate(policy: Policy, env: ImitationEnv, names: tuple[str, ...] | None = 
                 contact=played.contact[sl], failed_at=None if diverged_at < 0 else diverged_at,
                 name=env.names[m], config=config)
             results.append(MotionResult(env.names[m], played.last[j] / config.rate_hz,
-                                        episode))
+                                        episode, reference_speed(env.tracks[m].track)))
             if j in played.poses:
                 trajectories[env.names[m]] = Trajectory(
                     *(np.array(p[:max(ticks, 1)]) for p in zip(*played.poses[j])))
