@@ -76,6 +76,7 @@ class Replay:
         self.resend = False      # True: re-send the last tick (a lockstep sim left waiting)
         self.frame_offset = 0
         self.published: list[tuple[float, int]] = []
+        self.nan_published: set[float] = set()   # publication times of the NaN states
         self.node.create_timer(1.0 / 30.0, self._on_timer)
 
     def _on_timer(self) -> None:
@@ -83,11 +84,13 @@ class Replay:
             return
         frame = min(self.frame + self.frame_offset, self.track.num_frames - 1)
         msg = state_msg(self.track, frame, self.tick, self.fallen)
-        if self.nan_next:
+        nan, self.nan_next = self.nan_next, False
+        if nan:
             msg.body_poses[7].position.z = float('nan')
-            self.nan_next = False
         self.pub.publish(msg)
         self.published.append((time.monotonic(), frame))
+        if nan:
+            self.nan_published.add(self.published[-1][0])
         if self.resend:
             return
         self.tick += 1
@@ -225,7 +228,9 @@ def test_robot_follows_recorded_avatar_within_tolerance(spinner, wait_for, track
 
 def _explained_holds(core, replay, gap_s: float = 0.2) -> int:
     """Return the deadman holds, after checking that each has a cause the bridge could see."""
-    times = [t for t, _ in replay.published]
+    # A gap in the *valid* states: a run of NaN states (re-armed while a loaded bridge had
+    # not yet counted the first rejection) leaves the bridge without operator data too.
+    times = [t for t, _ in replay.published if t not in replay.nan_published]
     gaps = sum(b - a > gap_s for a, b in zip(times, times[1:]))
     holds = core.safety.counts.get('deadman_hold', 0)
     assert holds <= gaps + core.stats.stalled_cycles, (holds, gaps, core.stats.stalled_cycles)
