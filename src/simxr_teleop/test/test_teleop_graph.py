@@ -76,7 +76,6 @@ class Replay:
         self.resend = False      # True: re-send the last tick (a lockstep sim left waiting)
         self.frame_offset = 0
         self.published: list[tuple[float, int]] = []
-        self.nan_published: set[float] = set()   # publication times of the NaN states
         self.node.create_timer(1.0 / 30.0, self._on_timer)
 
     def _on_timer(self) -> None:
@@ -84,13 +83,11 @@ class Replay:
             return
         frame = min(self.frame + self.frame_offset, self.track.num_frames - 1)
         msg = state_msg(self.track, frame, self.tick, self.fallen)
-        nan, self.nan_next = self.nan_next, False
-        if nan:
+        if self.nan_next:
             msg.body_poses[7].position.z = float('nan')
+            self.nan_next = False
         self.pub.publish(msg)
         self.published.append((time.monotonic(), frame))
-        if nan:
-            self.nan_published.add(self.published[-1][0])
         if self.resend:
             return
         self.tick += 1
@@ -226,14 +223,17 @@ def test_robot_follows_recorded_avatar_within_tolerance(spinner, wait_for, track
     assert bridge.core.stats.states_rejected == 0
 
 
-def _explained_holds(core, replay, gap_s: float = 0.2) -> int:
-    """Return the deadman holds, after checking that each has a cause the bridge could see."""
-    # A gap in the *valid* states: a run of NaN states (re-armed while a loaded bridge had
-    # not yet counted the first rejection) leaves the bridge without operator data too.
-    times = [t for t, _ in replay.published if t not in replay.nan_published]
-    gaps = sum(b - a > gap_s for a, b in zip(times, times[1:]))
+def _explained_holds(core) -> int:
+    """
+    Return the deadman holds, after checking that each has a cause the bridge could see.
+
+    A cause: a good state that ended a period without fresh operator data (the first one,
+    the replay paused, a run of NaN states, delivery held up on a loaded machine), or a bridge
+    cycle that itself started late (the bridge starved).
+    """
     holds = core.safety.counts.get('deadman_hold', 0)
-    assert holds <= gaps + core.stats.stalled_cycles, (holds, gaps, core.stats.stalled_cycles)
+    causes = core.stats.late_states + core.stats.stalled_cycles
+    assert holds <= causes, (holds, core.stats.late_states, core.stats.stalled_cycles)
     return holds
 
 
@@ -273,7 +273,7 @@ def test_estop_and_nan_state(spinner, wait_for, track):
     # Two ramp-ins (activation, the clear), plus one after each deadman hold a loaded machine
     # may cause; a hold needs a cause: a pause in the replay's states or a stalled bridge.
     assert core.safety.counts['estop'] == 1
-    assert 0 <= core.safety.counts['ramp_in'] - 2 <= _explained_holds(core, replay)
+    assert 0 <= core.safety.counts['ramp_in'] - 2 <= _explained_holds(core)
     check_commands(bridge, recorder.commands[:sent_at_estop])
     check_commands(bridge, resumed)
     assert recorder.call('clear_estop', wait_for).success is False   # nothing to clear

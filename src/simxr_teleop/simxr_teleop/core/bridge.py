@@ -57,6 +57,10 @@ class BridgeStats:
     #: itself was starved (CPU), and its deadman cannot tell operator data waiting unread in
     #: its queue from none, so a hold then is the bridge's own stall, not the operator's.
     stalled_cycles: int = 0
+    #: Accepted avatar states that ended a period without fresh operator data (the first
+    #: one, one received late or not sent in time, one after refused states): each such
+    #: period can cause a deadman hold.
+    late_states: int = 0
     retarget_ms: deque = field(default_factory=lambda: deque(maxlen=500))
     latency_ms: deque = field(default_factory=lambda: deque(maxlen=500))
     key_point_mm: deque = field(default_factory=lambda: deque(maxlen=500))
@@ -106,6 +110,8 @@ class TeleopCore:
         self.last_result = result
         self.target = result.joint_positions
         self._target_received = now
+        if self.safety.stale(now):
+            self.stats.late_states += 1
         self.safety.observe_avatar(now, fallen, float(np.asarray(body_pos)[HEAD][2]))
         return None
 

@@ -288,7 +288,8 @@ class SafetyLayer:
         self._messages[reason] = message
         self._events.append((reason, message))
 
-    def _stale(self, now: float) -> bool:
+    def stale(self, now: float) -> bool:
+        """Whether a required operator input has had no fresh data for the deadman timeout."""
         if not self.config.deadman:
             return False
         return any(now - self._fresh.get(s, -math.inf) > self.config.deadman_timeout
@@ -301,7 +302,7 @@ class SafetyLayer:
         if not self._active or self._estopped:
             return self._finish(send=False, clamped=clamped)
         # Deadman and fall decide the goal; recovering from either ramps in again.
-        stale = self._stale(now)
+        stale = self.stale(now)
         self._stale_hold = stale
         fallen = cfg.fall_detection and self._fall_since is not None
         if stale or fallen or target is None:

@@ -273,6 +273,7 @@ class TeleopBridge(LifecycleNode):
                   'estop_latched': safety.estopped, 'states': stats.states,
                   'states_rejected': stats.states_rejected, 'cycles': stats.cycles,
                   'commands_sent': stats.commands_sent, 'stalled_cycles': stats.stalled_cycles,
+                  'late_states': stats.late_states,
                   'retarget_ms_median': stat(stats.retarget_ms, np.median),
                   'retarget_ms_max': stat(stats.retarget_ms, np.max),
                   'latency_ms_median': stat(stats.latency_ms, np.median),
