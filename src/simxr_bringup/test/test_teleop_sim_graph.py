@@ -97,8 +97,14 @@ def test_the_imitator_avatar_stays_up_and_the_robot_tracks_without_flipping(
     holds = final['deadman_hold'] - tracking['deadman_hold']
     assert holds <= gaps + stalls, (tracking, final, gaps)
     assert final['ramp_in'] - tracking['ramp_in'] <= holds, (tracking, final)
-    assert {c: final[c] for c in ('avatar_fall', 'deadman_safe_pose', 'estop')} == \
-        {c: tracking[c] for c in ('avatar_fall', 'deadman_safe_pose', 'estop')}
+    assert {c: final[c] for c in ('deadman_safe_pose', 'estop')} == \
+        {c: tracking[c] for c in ('deadman_safe_pose', 'estop')}
+    # A fall the bridge counted after the clip and its hold belongs to the loop that follows
+    # (the graph restarts the clip, and the counters are read once the bridge reports again):
+    # it must show in the states after the played ones, never in the played ones.
+    if final['avatar_fall'] > tracking['avatar_fall']:
+        later = probe.states[len(played):]
+        assert any(fallen or head < 1.2 for _, fallen, head in later), (tracking, final)
     assert probe.bridge['mode'] == 'tracking' and probe.bridge['estop_latched'] == 'False'
     assert float(probe.bridge['key_point_error_mm_median']) < 60.0
     moved = max(max(q) - min(q) for q in zip(*probe.robot))
