@@ -99,7 +99,8 @@ def test_next_obs_pairs_stay_inside_episodes():
         done = torch.tensor([float(t == 0), 0.0])   # env 0's episode ends at tick 0
         buf.add(t, torch.tensor([[t], [10.0 + t]]), torch.zeros(2, 1), torch.zeros(2),
                 torch.zeros(2), done, torch.zeros(2))
-    flat = buf.flat(torch.zeros(3, 2), torch.zeros(3, 2))
+    assert 'next_obs' not in buf.flat(torch.zeros(3, 2), torch.zeros(3, 2))
+    flat = buf.flat(torch.zeros(3, 2), torch.zeros(3, 2), with_next=True)
     # rows t * N + env: (0, 0) ends its episode, (2, *) is the rollout's last tick
     assert flat['has_next'].tolist() == [0.0, 1.0, 1.0, 1.0, 0.0, 0.0]
     assert flat['next_obs'][1, 0] == 11.0 and flat['next_obs'][2, 0] == 2.0
@@ -162,3 +163,24 @@ def test_critic_only_update_leaves_the_actor_as_it_was():
     assert actor and all(torch.equal(before[k], after[k]) for k in actor)
     assert any(not torch.equal(before[k], after[k]) for k in critic)
     assert stats['approx_kl'] == pytest.approx(0.0, abs=1e-7)
+
+
+def test_update_with_the_smoothness_loss_reports_it():
+    torch.manual_seed(0)
+    model = ActorCritic(3, 2, NetworkConfig(actor_hidden=(16,), critic_hidden=(16,)))
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    n, cfg = 16, PPOConfig(rollout_steps=3, epochs=1, minibatches=1, smooth_coef=10.0)
+    buf = RolloutBuffer(3, n, 3, 2)
+    for t in range(3):
+        obs = torch.randn(n, 3)
+        with torch.no_grad():
+            dist = model.distribution(obs)
+            act = dist.sample()
+        buf.add(t, obs, act, dist.log_prob(act).sum(-1), torch.randn(n), torch.zeros(n),
+                model.value(obs).detach())
+    adv, ret = compute_gae(buf.rewards, buf.values, buf.dones, torch.zeros(n), 0.9, 0.95)
+    stats = ppo_update(model, opt, buf.flat(adv, ret, with_next=True), cfg)
+    assert stats['smooth_loss'] > 0.0
+    off = ppo_update(model, opt, buf.flat(adv, ret), PPOConfig(rollout_steps=3, epochs=1,
+                                                               minibatches=1))
+    assert off['smooth_loss'] == 0.0

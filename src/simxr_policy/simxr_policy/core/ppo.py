@@ -139,20 +139,24 @@ class RolloutBuffer:
         self.obs[t], self.actions[t], self.logprobs[t] = obs, action, logprob
         self.rewards[t], self.dones[t], self.values[t] = reward, done, value
 
-    def flat(self, advantages: torch.Tensor, returns: torch.Tensor) -> dict[str, torch.Tensor]:
+    def flat(self, advantages: torch.Tensor, returns: torch.Tensor,
+             with_next: bool = False) -> dict[str, torch.Tensor]:
         """
         Return the rollout as (T * N, ...) tensors with advantages and returns.
 
-        ``next_obs`` is each tick's successor in the same episode where ``has_next`` is 1
-        (not after an episode's end, nor after the rollout's last tick).
+        ``with_next`` (the smoothness loss needs it) adds ``next_obs``, each tick's successor
+        in the same episode where ``has_next`` is 1 (not after an episode's end, nor after
+        the rollout's last tick); without it no copy of the observations is made.
         """
         n = self.steps * self.num_envs
-        next_obs = torch.cat([self.obs[1:], self.obs[-1:]])
-        has_next = torch.cat([1.0 - self.dones[:-1], torch.zeros_like(self.dones[-1:])])
-        return {'obs': self.obs.reshape(n, -1), 'actions': self.actions.reshape(n, -1),
-                'logprobs': self.logprobs.reshape(n), 'values': self.values.reshape(n),
-                'advantages': advantages.reshape(n), 'returns': returns.reshape(n),
-                'next_obs': next_obs.reshape(n, -1), 'has_next': has_next.reshape(n)}
+        batch = {'obs': self.obs.reshape(n, -1), 'actions': self.actions.reshape(n, -1),
+                 'logprobs': self.logprobs.reshape(n), 'values': self.values.reshape(n),
+                 'advantages': advantages.reshape(n), 'returns': returns.reshape(n)}
+        if with_next:
+            next_obs = torch.cat([self.obs[1:], self.obs[-1:]])
+            has_next = torch.cat([1.0 - self.dones[:-1], torch.zeros_like(self.dones[-1:])])
+            batch.update(next_obs=next_obs.reshape(n, -1), has_next=has_next.reshape(n))
+        return batch
 
 
 def smoothness_loss(model: ActorCritic, mean: torch.Tensor, next_obs: torch.Tensor,

@@ -51,7 +51,8 @@ def _update(run: Run, buffer: RolloutBuffer, last_obs: np.ndarray, iteration: in
     torch.set_num_threads(config.torch_threads)
     t_update = time.perf_counter()
     train_actor = not config.init_from or iteration >= config.critic_warmup_iterations
-    stats = ppo_update(model, run.optimizer, buffer.flat(adv, ret), config.ppo, train_actor)
+    batch = buffer.flat(adv, ret, with_next=config.ppo.smooth_coef > 0)
+    stats = ppo_update(model, run.optimizer, batch, config.ppo, train_actor)
     if config.ppo.lr_schedule == 'adaptive' and train_actor:
         run.lr = adapt_learning_rate(config.ppo, run.lr, stats['approx_kl'])
     return stats, time.perf_counter() - t_update

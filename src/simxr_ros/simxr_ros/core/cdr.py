@@ -166,9 +166,7 @@ class CdrReader:
 
     def uint8s(self) -> np.ndarray:
         """Read a sequence of uint8 as a read-only view of the bytes (no copy)."""
-        count = self.scalar('I')
-        if self.pos + count > len(self.buf):
-            raise ValueError(f'a sequence of {count} bytes runs past the end of the message')
+        count = self.scalar('I')   # frombuffer raises ValueError past the end
         out = np.frombuffer(self.buf, dtype=np.uint8, count=count, offset=self.pos)
         self.pos += count
         return out
