@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import itertools
 import os
+import queue
 import signal
 import subprocess
 import sys
@@ -81,24 +82,56 @@ class Spinner:
 
 
 class NodeProcess:
-    """A node (or any ROS program) run as a subprocess in the test's domain."""
+    """
+    A node (or any ROS program) run as a subprocess in the test's domain.
+
+    Its output is read all the time by a thread: a process whose pipe nobody reads blocks in
+    its next log call once the pipe's 64 KiB are full (a chatty trainer did, mid-test).
+    """
 
     def __init__(self, argv: Sequence[str], env: dict[str, str]) -> None:
         self.argv = list(argv)
         self.process = subprocess.Popen(
             self.argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             start_new_session=True)
+        self._lines: queue.Queue[str] = queue.Queue()
+        self._output: list[str] = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        for line in self.process.stdout:
+            self._output.append(line)
+            self._lines.put(line)
+
+    def readline(self, timeout: float = 60.0) -> str:
+        """Return the next line of output ('' if the process ends or none comes in time)."""
+        try:
+            return self._lines.get(timeout=timeout)
+        except queue.Empty:
+            return ''
+
+    def output(self) -> str:
+        """Return the output so far."""
+        return ''.join(self._output)
+
+    def wait_output(self, timeout: float) -> str:
+        """Wait for the process to end by itself and return its output (TimeoutExpired)."""
+        self.process.wait(timeout=timeout)
+        self._reader.join(timeout=10.0)
+        return self.output()
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> str:
         """Signal the process, wait for it (kill it if it hangs) and return its output."""
         if self.process.poll() is None:
             self.process.send_signal(sig)
         try:
-            output, _ = self.process.communicate(timeout=timeout)
+            self.process.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             os.killpg(self.process.pid, signal.SIGKILL)
-            output, _ = self.process.communicate()
-        return output or ''
+            self.process.wait()
+        self._reader.join(timeout=10.0)
+        return self.output()
 
 
 def python_argv(*args: str) -> list[str]:

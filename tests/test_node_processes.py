@@ -75,10 +75,10 @@ def _ros_args(name: str, bag: Path, out: Path) -> list[str]:
 def _output(proc, timeout: float = 60.0) -> str:
     """Wait for the process to end by itself; kill it (and say so) if it hangs."""
     try:
-        output, _ = proc.process.communicate(timeout=timeout)
+        output = proc.wait_output(timeout=timeout)
     except subprocess.TimeoutExpired:
         return proc.stop(timeout=5.0) + '\n[test] the node did not end within 60 s of SIGINT'
-    return output or ''
+    return output
 
 
 def test_a_wrong_parameter_type_is_one_line_and_exit_2(processes):

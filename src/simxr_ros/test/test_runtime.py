@@ -15,7 +15,7 @@ def _start_ready(processes, count):
     """Start ``count`` busy nodes together; return them once each spins."""
     procs = [processes.start([sys.executable, str(BUSY_NODE)]) for _ in range(count)]
     for proc in procs:
-        first = proc.process.stdout.readline()
+        first = proc.readline()
         assert first.strip() == 'ready', first + proc.stop()
     return procs
 
@@ -47,13 +47,13 @@ def test_a_burst_of_signals_does_not_hang_the_node(processes):
             if proc.process.poll() is not None:
                 break
             proc.process.send_signal(signal.SIGTERM if i % 2 else signal.SIGINT)
-        output, _ = proc.process.communicate(timeout=30)
+        output = proc.wait_output(timeout=30)
         assert proc.process.returncode == 0, output
 
 
 def test_until_ends_the_spin(processes):
     proc = processes.start([sys.executable, str(BUSY_NODE), '--count', '20'])
-    output, _ = proc.process.communicate(timeout=60)
+    output = proc.wait_output(timeout=60)
     assert proc.process.returncode == 0, output
     assert 'received 2' in output
 
@@ -66,6 +66,6 @@ def test_until_ends_the_spin(processes):
 ])
 def test_startup_errors_are_one_line_and_exit_2(processes, extra, message):
     proc = processes.start([sys.executable, str(BUSY_NODE), *extra])
-    output, _ = proc.process.communicate(timeout=60)
+    output = proc.wait_output(timeout=60)
     assert proc.process.returncode == 2, output
     assert message in output and 'Traceback' not in output, output

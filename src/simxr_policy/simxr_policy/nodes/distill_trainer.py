@@ -185,9 +185,9 @@ class DistillTrainerNode(Node):
             self.get_logger().warning(f'rejected {self.last_rejection}',
                                       throttle_duration_sec=1.0)
             event = self.workers.heard(raw, now, accepted=False)
-        else:
-            self.queue.put(samples)
+        else:  # heard first: the training thread may take the chunk as soon as it is put
             event = self.workers.heard(raw, now, accepted=True)
+            self.queue.put(samples)
         if event is not None:
             self.get_logger().info(f'worker {raw.worker} {event}')
         self.callback_s += time.perf_counter() - t0
