@@ -61,6 +61,9 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     imp.add_argument('--joint-map', default='auto', choices=['auto', *mo.JOINT_MAPS])
     imp.add_argument('--height-scale', type=float, default=1.0)
     imp.add_argument('--no-ground', action='store_true', help='skip ground alignment')
+    imp.add_argument('--ground', default='stance', choices=['stance', 'clip'],
+                     help="stance: each frame's planted foot on the floor (default); clip: "
+                          "the clip's lowest foot point, once")
     imp.add_argument('--foot-skate', action='store_true', help='reduce foot skating (leg IK)')
     imp.add_argument('--duration', type=float, default=5.0,
                      help='procedural: seconds, where the spec names none')
@@ -102,7 +105,7 @@ def _cmd_import_folder(args: argparse.Namespace, cfg: mo.RetargetConfig) -> int:
 def _cmd_import(args: argparse.Namespace) -> int:
     cfg = mo.RetargetConfig(joint_map=args.joint_map, units=args.units, up_axis=args.up,
                             height_scale=args.height_scale, ground=not args.no_ground,
-                            foot_skate=args.foot_skate)
+                            ground_mode=args.ground, foot_skate=args.foot_skate)
     if Path(args.source).is_dir():
         return _cmd_import_folder(args, cfg)
     spec = args.source

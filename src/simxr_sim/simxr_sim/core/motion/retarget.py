@@ -20,6 +20,7 @@ import numpy as np
 from simxr_sim.errors import RetargetError
 
 from .bvh import Bvh
+from .grounding import ground_stance
 from .motion import ground_align, Motion, PARENTS
 from .rotations import (
     axis_angle_to_mat, frame_from_vectors, mat_to_quat, project_to_so3, quat_slerp, quat_to_mat,
@@ -83,6 +84,7 @@ JOINT_MAPS: dict[str, tuple[tuple[str, str], ...]] = {
     'bandai': BANDAI_MAP, 'generic': GENERIC_MAP, 'smpl': SMPL_MAP,
 }
 UNITS = {'m': 1.0, 'cm': 0.01, 'mm': 0.001, 'inch': 0.0254}
+GROUND_MODES = ('stance', 'clip')
 # Z-up from a Y-up source: (x, y, z)_yup -> (z, x, y)_zup, a proper rotation.
 YUP_TO_ZUP = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 
@@ -101,7 +103,10 @@ class RetargetConfig:
         height_scale: size of the target humanoid relative to neutral SMPL.
         scale_by: 'legs' scales the root path by the hip-to-ankle length ratio (keeps strides
             consistent with the feet); 'height' by leg plus pelvis-to-head chain lengths.
-        ground: put the lowest foot point of the clip on z = 0.
+        ground: put the motion on the floor (z = 0), the way ``ground_mode`` says.
+        ground_mode: 'stance' (each frame's planted foot on the floor,
+            :func:`grounding.ground_stance`: retargeted walks otherwise float 10-50 mm above
+            it) or 'clip' (the clip's lowest foot point once, :func:`motion.ground_align`).
         foot_skate: run :func:`cleanup.reduce_foot_skate` after ground alignment.
         trunk_rest: the rest directions the trunk bones are aimed with: 'smpl' (SMPL's
             leaning offsets: trunk bone directions match the source exactly), 'source' (the
@@ -120,6 +125,7 @@ class RetargetConfig:
     height_scale: float = 1.0
     scale_by: str = 'legs'
     ground: bool = True
+    ground_mode: str = 'stance'
     foot_skate: bool = False
     trunk_rest: str = 'auto'
     foot_rest: str = 'flat'
@@ -250,6 +256,9 @@ def retarget_bvh_detailed(bvh: Bvh, config: RetargetConfig = RetargetConfig(),
                           name: str = '', source: Mapping[str, str] | None = None
                           ) -> RetargetResult:
     """Retarget and return the motion with the aimed-at source points (for metrics)."""
+    if config.ground_mode not in GROUND_MODES:
+        raise RetargetError(f'ground_mode must be {" or ".join(GROUND_MODES)}, got '
+                            f'{config.ground_mode!r}')
     if config.foot_rest not in ('flat', 'smpl'):
         raise RetargetError(f'foot_rest must be flat or smpl, got {config.foot_rest!r}')
     jmap = resolve_joint_map(bvh, joint_map if joint_map is not None else config.joint_map)
@@ -303,9 +312,11 @@ def retarget_bvh_detailed(bvh: Bvh, config: RetargetConfig = RetargetConfig(),
     motion = Motion(aim[:, 0].copy(), mat_to_quat(local), bvh.fps, name=name, source=meta,
                     height_scale=hs)
     if config.ground:
-        before = motion.root_trans[0, 2]
-        motion = ground_align(motion)
-        aim = aim + np.array([0.0, 0.0, motion.root_trans[0, 2] - before])
+        before = motion.root_trans[:, 2]
+        motion = ground_stance(motion) if config.ground_mode == 'stance' else \
+            ground_align(motion)
+        aim = aim.copy()
+        aim[..., 2] += (motion.root_trans[:, 2] - before)[:, None]
     if config.foot_skate:
         from .cleanup import reduce_foot_skate
         motion = reduce_foot_skate(motion)
