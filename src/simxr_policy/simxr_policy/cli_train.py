@@ -21,6 +21,7 @@ import sys
 
 from simxr_policy.cli_kinpoly import add_train_kinpoly
 from simxr_policy.cli_student import add_train_student
+from simxr_policy.cli_track import add_train_track
 from simxr_policy.core.config_io import apply_overrides, from_dict, load_yaml
 from simxr_policy.core.imitator import export_inference
 from simxr_policy.core.student.checkpoint import export_student, is_student_checkpoint
@@ -64,6 +65,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     export.set_defaults(run=run_export)
     add_train_student(sub)
     add_train_kinpoly(sub)
+    add_train_track(sub)
     return parser
 
 

@@ -123,3 +123,23 @@ def test_export_of_a_student_checkpoint_writes_a_float16_student(tmp_path, capsy
     weights = [v for k, v in ckpt.load(tmp_path / 'shipped.safetensors').tensors.items()
                if k.startswith('model/') and v.is_floating_point()]
     assert weights and any(v.dtype == torch.float16 for v in weights)
+
+
+def test_track_writes_one_demo_a_motion_skips_them_again_and_refuses_bad_shards(
+        tmp_path, capsys):
+    out = tmp_path / 'demos'
+    argv = ['train', 'track', '--motions', 'procedural:stand:0.4:0', 'procedural:wave:0.4:1',
+            '--out', str(out), '--set', 'num_samples=3', '--set', 'lookahead_ticks=1']
+    args = _parser().parse_args(argv)
+    assert args.run(args) == 0
+    assert sorted(p.name for p in out.glob('*.npz')) == [
+        'procedural:stand:0.4:0.npz', 'procedural:wave:0.4:1.npz']
+    assert '2 motions tracked' in capsys.readouterr().out
+    args = _parser().parse_args(argv + ['--shard', '1/2'])
+    assert args.run(args) == 0
+    printed = capsys.readouterr().out
+    assert '0 motions tracked (0 without a failure), 1 already' in printed
+    assert 'procedural:wave:0.4:1: already there' in printed
+    args = _parser().parse_args(argv + ['--shard', '2/2'])
+    assert args.run(args) == 2
+    assert 'shard 2/2' in capsys.readouterr().err

@@ -264,6 +264,19 @@ class ImitationEnv:
         self.motion[env_ids], self.frame[env_ids], self.ticks[env_ids] = motion, frames, 0
         self.returns[env_ids] = 0.0
 
+    def branch(self, snapshot: np.ndarray, motion: int, frame: int) -> np.ndarray:
+        """
+        Put every environment into one physics ``snapshot`` on ``frame`` of ``motion``.
+
+        The environments then diverge by the actions they are given (a sampling-based
+        tracker's candidates); returns the observations (N, D).
+        """
+        everyone = np.arange(self.num_envs)
+        self.physics.restore(everyone, snapshot)
+        self.motion[:], self.frame[:], self.ticks[:], self.returns[:] = motion, frame, 0, 0.0
+        self.state = self.physics.read_state()
+        return self.observe()
+
     def sample_starts(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Draw ``n`` (motion, start frame) pairs from the sampler."""
         motion = self.sampler.sample(rng, n)

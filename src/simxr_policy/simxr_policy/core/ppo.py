@@ -9,6 +9,7 @@ adding ``gamma V(final_obs)`` to their last reward before GAE.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 import math
 
@@ -44,6 +45,10 @@ class PPOConfig:
             an episode. A reward on the sampled actions' change would mostly charge the
             exploration noise (2 sigma^2 a hinge, which the policy cannot change); this term
             regularizes what the deterministic policy does. 0 turns it off.
+        bc_coef: weight of the behaviour-cloning term on demonstrations (DAPG, Rajeswaran
+            et al. 2018): the mean squared error of the mean action against a demonstration
+            minibatch as large as the PPO one, at every gradient step. Used only with
+            demonstrations (``TrainConfig.demos``); 0 turns it off.
 
     """
 
@@ -63,6 +68,7 @@ class PPOConfig:
     max_grad_norm: float = 1.0
     min_log_std: float = -3.0
     smooth_coef: float = 0.0
+    bc_coef: float = 0.0
 
     def __post_init__(self) -> None:
         """Check ranges."""
@@ -76,8 +82,10 @@ class PPOConfig:
                 self.target_kl > 0.0):
             raise PolicyConfigError('PPOConfig.lr, clip and target_kl must be > 0, lr_final '
                                     '>= 0')
-        if not (math.isfinite(self.smooth_coef) and self.smooth_coef >= 0.0):
-            raise PolicyConfigError(f'PPOConfig.smooth_coef = {self.smooth_coef} must be >= 0')
+        for name in ('smooth_coef', 'bc_coef'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise PolicyConfigError(f'PPOConfig.{name} = {value} must be >= 0')
         if self.lr_schedule not in ('adaptive', 'linear'):
             raise PolicyConfigError(f'PPOConfig.lr_schedule = {self.lr_schedule!r}; use '
                                     "'adaptive' or 'linear'")
@@ -166,11 +174,59 @@ def smoothness_loss(model: ActorCritic, mean: torch.Tensor, next_obs: torch.Tens
     return (change * has_next).sum() / has_next.sum().clamp(min=1.0)
 
 
+def cloning_loss(model: ActorCritic, demos: tuple[torch.Tensor, torch.Tensor],
+                 size: int) -> torch.Tensor:
+    """Mean squared error of the mean action on ``size`` random demonstration pairs."""
+    observations, actions = demos
+    idx = torch.randint(len(actions), (size,)).to(actions.device)
+    return (model.actor(model.obs_norm(observations[idx])) - actions[idx]).pow(2).mean()
+
+
+def pretrain_on_demos(model: ActorCritic, demos: tuple[torch.Tensor, torch.Tensor],
+                      held_out: tuple[torch.Tensor, torch.Tensor] | None, steps: int,
+                      batch_size: int, lr: float, check_every: int = 50
+                      ) -> tuple[list[float], int]:
+    """
+    Fit the mean action to demonstrations alone (behaviour cloning, DAPG's first stage).
+
+    PPO's adaptive rate keeps each update's KL near its target, which also throttles the
+    cloning term; this moves the policy onto the demonstrations first. A tracker's actions
+    carry the noise it searched with: fitted for long, a few motions' noise is learnt by
+    heart (measured: the tracking reward fell from 0.66 to 0.43 a tick). So with
+    ``held_out`` pairs (of other motions) the actor that scores best on them, checked every
+    ``check_every`` steps, is kept. A fresh Adam; the critic and the log-std are left alone.
+    Returns the held-out losses (the training losses without ``held_out``) and the step kept.
+    """
+    optimizer = torch.optim.Adam(model.actor.parameters(), lr=lr, eps=1e-5)
+    scored = held_out or demos
+
+    def score() -> float:
+        with torch.no_grad():
+            obs, act = scored
+            return float((model.actor(model.obs_norm(obs)) - act).pow(2).mean())
+
+    losses, best = [score()], (score(), 0, copy.deepcopy(model.actor.state_dict()))
+    for step in range(1, steps + 1):
+        loss = cloning_loss(model, demos, batch_size)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        if step % check_every == 0 or step == steps:
+            losses.append(score())
+            if losses[-1] < best[0] or held_out is None:
+                best = (losses[-1], step, copy.deepcopy(model.actor.state_dict()))
+    model.actor.load_state_dict(best[2])
+    return losses, best[1]
+
+
 def ppo_update(model: ActorCritic, optimizer: torch.optim.Optimizer,
                batch: dict[str, torch.Tensor], config: PPOConfig,
-               train_actor: bool = True) -> dict[str, float]:
+               train_actor: bool = True,
+               demos: tuple[torch.Tensor, torch.Tensor] | None = None) -> dict[str, float]:
     """
     Run ``epochs`` x ``minibatches`` gradient steps; return mean loss statistics.
+
+    ``demos`` (raw observations, actions) add ``bc_coef`` times :func:`cloning_loss`.
 
     ``train_actor=False`` fits the critic alone (the actor gets no gradient, so Adam leaves
     it where it is): a warm-started actor waits while a fresh critic learns its returns,
@@ -179,7 +235,7 @@ def ppo_update(model: ActorCritic, optimizer: torch.optim.Optimizer,
     n = batch['obs'].shape[0]
     size = max(n // config.minibatches, 1)
     stats = {'policy_loss': 0.0, 'value_loss': 0.0, 'entropy': 0.0, 'approx_kl': 0.0,
-             'clip_frac': 0.0, 'smooth_loss': 0.0}
+             'clip_frac': 0.0, 'smooth_loss': 0.0, 'bc_loss': 0.0}
     count = 0
     for _ in range(config.epochs):
         # Minibatch order from the CPU generator on every device (one RNG stream to save).
@@ -206,10 +262,12 @@ def ppo_update(model: ActorCritic, optimizer: torch.optim.Optimizer,
             smooth = smoothness_loss(model, dist.mean, batch['next_obs'][idx],
                                      batch['has_next'][idx]) if config.smooth_coef else \
                 torch.zeros(())
+            cloning = cloning_loss(model, demos, size) if demos is not None and \
+                config.bc_coef else torch.zeros(())
             loss = config.vf_coef * value_loss
             if train_actor:
                 loss = loss + policy_loss - config.ent_coef * entropy + \
-                    config.smooth_coef * smooth
+                    config.smooth_coef * smooth + config.bc_coef * cloning
             optimizer.zero_grad()
             loss.backward()
             nn.utils.clip_grad_norm_(model.parameters(), config.max_grad_norm)
@@ -223,5 +281,6 @@ def ppo_update(model: ActorCritic, optimizer: torch.optim.Optimizer,
             stats['value_loss'] += float(value_loss.detach())
             stats['entropy'] += float(entropy.detach())
             stats['smooth_loss'] += float(smooth.detach())
+            stats['bc_loss'] += float(cloning.detach())
             count += 1
     return {k: v / max(count, 1) for k, v in stats.items()}

@@ -52,7 +52,7 @@ def _update(run: Run, buffer: RolloutBuffer, last_obs: np.ndarray, iteration: in
     t_update = time.perf_counter()
     train_actor = not config.init_from or iteration >= config.critic_warmup_iterations
     batch = buffer.flat(adv, ret, with_next=config.ppo.smooth_coef > 0)
-    stats = ppo_update(model, run.optimizer, batch, config.ppo, train_actor)
+    stats = ppo_update(model, run.optimizer, batch, config.ppo, train_actor, run.demos)
     if config.ppo.lr_schedule == 'adaptive' and train_actor:
         run.lr = adapt_learning_rate(config.ppo, run.lr, stats['approx_kl'])
     return stats, time.perf_counter() - t_update

@@ -58,6 +58,12 @@ class TrainConfig:
             advantages of an untrained critic undoes a trained actor (measured: KL 1.5 and
             85% clipped at the first update of stage 2 without it). Ignored without
             ``init_from`` and on resume past them.
+        demos: folders of the sampling-based tracker's demonstrations (``simxr train track``):
+            PPO adds ``ppo.bc_coef`` times a behaviour-cloning loss on them (each path up
+            to its first failure). Both or neither. Empty: none.
+        bc_pretrain_steps: a new run with demos first fits its actor to them alone for this
+            many Adam steps (batch ``bc_pretrain_batch``, rate ``bc_pretrain_lr``), after the
+            warm start and before PPO (DAPG's first stage).
         algo: 'ppo' (``core/train.py``) or 'supertrack' (a learned world model and the
             policy optimized through it, ``core/train_supertrack.py``).
         env, ppo, network, sampler, supertrack: the components' settings (``ppo`` is read
@@ -77,6 +83,10 @@ class TrainConfig:
     max_distance_start: float | None = None
     curriculum_iterations: int = 1000
     critic_warmup_iterations: int = 0
+    demos: tuple[str, ...] = ()
+    bc_pretrain_steps: int = 0
+    bc_pretrain_batch: int = 1024
+    bc_pretrain_lr: float = 1e-4
     algo: str = 'ppo'
     env: EnvConfig = field(default_factory=EnvConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
@@ -89,6 +99,10 @@ class TrainConfig:
         if self.total_iterations < 1 or self.checkpoint_every < 1 or not self.motions:
             raise PolicyConfigError('TrainConfig.total_iterations and checkpoint_every must be '
                                     '>= 1 and motions non-empty')
+        if bool(self.demos) != (self.ppo.bc_coef > 0.0):
+            raise PolicyConfigError(f'TrainConfig.demos ({len(self.demos)} folders) and '
+                                    f'ppo.bc_coef ({self.ppo.bc_coef}) go together: set both '
+                                    'or neither')
         if self.max_distance_start is not None and not (
                 self.max_distance_start > 0.0 and self.curriculum_iterations >= 1):
             raise PolicyConfigError('TrainConfig.max_distance_start must be > 0 (m) and '

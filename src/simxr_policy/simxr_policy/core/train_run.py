@@ -20,9 +20,11 @@ import numpy as np
 from simxr_eval.core.criteria import ANY_BODY
 from simxr_policy.core import checkpoint as ckpt
 from simxr_policy.core.config_io import to_dict
+from simxr_policy.core.demos import Demos, read_demos
 from simxr_policy.core.env import ImitationEnv
 from simxr_policy.core.evaluate import EvalResult, evaluate
 from simxr_policy.core.networks import ActorCritic
+from simxr_policy.core.ppo import pretrain_on_demos
 from simxr_policy.core.sampler import HardNegativeSampler
 from simxr_policy.core.train_config import (eval_env_config, FINAL, LAST, resolve_device,
                                             TrainConfig, TrainResult)
@@ -88,6 +90,8 @@ class Run:
     wall_before: float = 0.0
     last_eval: dict | None = None
     lr: float = 0.0
+    #: demonstration pairs (raw observations, actions) for the cloning term; not saved
+    demos: tuple[torch.Tensor, torch.Tensor] | None = None
     t_start: float = field(default_factory=time.perf_counter)
 
     def wall_s(self) -> float:
@@ -124,7 +128,34 @@ def set_up(config: TrainConfig, out: Path, library: MotionLibrary, resume: bool,
     elif config.init_from:
         warm_start(model, config.init_from)
         progress(f'warm start from {config.init_from} (critic and optimizer fresh)')
+    if config.demos:
+        demos = read_demos(config.demos, config.env.obs_size)
+        progress(f'demos: {len(demos)} pairs of {len(demos.motions)} motions '
+                 f'({demos.kept_fraction:.0%} of the ticks read: each path up to its first '
+                 'failure)')
+        run.demos = _tensors(demos, slice(None), next(model.parameters()).device)
+        if config.bc_pretrain_steps and run.start_iteration == 0:
+            pretrain(run, demos, progress)
     return run
+
+
+def _tensors(demos: Demos, rows: slice, device: torch.device
+             ) -> tuple[torch.Tensor, torch.Tensor]:
+    return (torch.as_tensor(demos.observations[rows], device=device),
+            torch.as_tensor(demos.actions[rows], device=device))
+
+
+def pretrain(run: Run, demos: Demos, progress: Callable[[str], None]) -> None:
+    """Fit the actor to the demos before PPO, on all but 15% of the motions held out."""
+    config, device = run.config, next(run.model.parameters()).device
+    kept, held = demos.split(0.15)
+    held_out = _tensors(demos, held, device) if held.stop > held.start else None
+    losses, step = pretrain_on_demos(run.model, _tensors(demos, kept, device), held_out,
+                                     config.bc_pretrain_steps, config.bc_pretrain_batch,
+                                     config.bc_pretrain_lr)
+    scored = 'held-out' if held_out is not None else 'training'
+    progress(f'fitted to the demos: {scored} cloning loss {losses[0]:.4f} -> '
+             f'{min(losses):.4f}; kept step {step} of {config.bc_pretrain_steps}')
 
 
 def resume_run(run: Run, path: Path) -> None:

@@ -207,6 +207,27 @@ class BatchPhysics:
                                    f'{limit:g} (or NaN)')
         return reasons
 
+    def snapshot(self, env_id: int) -> np.ndarray:
+        """
+        Return a copy of one environment's whole state, for :meth:`restore`.
+
+        The copy holds the integration state and the solver's warm start: the same targets
+        from a restored snapshot give the same ticks, bit for bit (tested).
+        """
+        return np.concatenate([self._batch.state[env_id], self._warmstart[env_id]])
+
+    def restore(self, env_ids: np.ndarray, snapshot: np.ndarray) -> None:
+        """Put the environments ``env_ids`` into the state of ``snapshot``."""
+        ids = np.asarray(env_ids, dtype=np.int64).reshape(-1)
+        b, width = self._batch, self._batch.state.shape[1]
+        if snapshot.shape != (width + self._warmstart.shape[1],):
+            raise ResetError(f'a snapshot of this batch has {width + self._warmstart.shape[1]} '
+                             f'values, got shape {snapshot.shape}; take it with snapshot()')
+        b.state[ids] = snapshot[:width]
+        self._warmstart[ids] = snapshot[width:]
+        b.forward(ids)
+        self._good[ids] = b.state[ids]
+
     def _restore(self, ids: np.ndarray) -> None:
         """Put ``ids`` back to their last good state with zero velocities."""
         b = self._batch

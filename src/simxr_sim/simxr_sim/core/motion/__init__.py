@@ -33,11 +33,13 @@ from .retarget import (
 __all__ = [
     'amass_to_motion', 'AmassError', 'BANDAI_MAP', 'Bvh', 'BvhError', 'BvhJoint', 'fk',
     'FootSkateConfig', 'foot_stats', 'FootStats', 'format_bvh', 'FORMAT_VERSION', 'generate',
-    'GENERIC_MAP', 'ground_align', 'ground_stance', 'hinge_angles', 'hinge_velocities', 'hinges_to_quats',
+    'GENERIC_MAP', 'ground_align', 'ground_stance', 'hinge_angles', 'hinge_velocities',
+    'hinges_to_quats',
     'import_bvh', 'import_motion', 'JOINT_MAPS', 'KINDS', 'load', 'load_amass', 'Motion',
     'MotionError', 'MotionFormatError', 'motion_to_bvh', 'parse_bvh', 'ProceduralConfig',
     'qpos', 'quats_to_hinges', 'qvel', 'read_bvh', 'reduce_foot_skate', 'resample',
     'rest_motion', 'retarget_bvh', 'retarget_bvh_detailed', 'RetargetConfig',
-    'RetargetError', 'RetargetResult', 'save', 'sim_state', 'SMPL_MAP', 'StanceGroundingConfig', 'velocities',
+    'RetargetError', 'RetargetResult', 'save', 'sim_state', 'SMPL_MAP', 'StanceGroundingConfig',
+    'velocities',
     'write_bvh',
 ]

@@ -11,8 +11,9 @@ lower than its reference, its swing foot then scuffs the floor, and the drag mak
 ``ground_stance`` shifts each frame by its own height instead:
 
 1. a foot is *planted* in a frame when it moves slower than ``planted_speed_mps`` (up and
-   down included: a foot taking off for a jump is not planted) and its sole is within ``planted_height_m`` of the lowest foot point nearby (within
-   ``window_s``), so a foot at the apex of a jump is not planted;
+   down included: a foot taking off for a jump is not planted) and its sole is within
+   ``planted_height_m`` of the lowest foot point nearby (within ``window_s``), so a foot at
+   the apex of a jump is not planted;
 2. where a foot is planted, the shift is the lowest planted sole; between planted frames it
    is interpolated (flight phases keep their height relative to the take-off and landing),
    then smoothed over ``smooth_s``;
