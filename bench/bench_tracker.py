@@ -17,21 +17,22 @@ from dataclasses import replace
 import statistics
 import time
 
-import numpy as np
 
+def _held_alone(policy, imitator, library, motions: list[int], ticks: int) -> dict[int, int]:
+    """Ticks the policy alone holds each motion (at most ``ticks``), by ``core.evaluate``."""
+    from simxr_policy.core.env import ImitationEnv
+    from simxr_policy.core.evaluate import evaluate
+    from simxr_policy.core.train_config import eval_env_config
 
-def _policy_alone(env, policy, motion: int, ticks: int) -> int:
-    """Ticks the policy alone holds motion ``motion`` (``ticks`` if it never strays)."""
-    env.reset(np.arange(env.num_envs), np.full(env.num_envs, motion),
-              np.zeros(env.num_envs, dtype=np.int64))
-    env.state = env.physics.read_state()
-    obs = env.observe()
-    for t in range(ticks):
-        out = env.step(policy(obs), None)
-        obs = out.obs
-        if out.distance[0] >= 0.5:
-            return t
-    return ticks
+    names = tuple(library.names[m] for m in motions)
+    with ImitationEnv(eval_env_config(imitator.env_config, len(names)), library,
+                      auto_reset=False) as env:
+        result = evaluate(policy, env, names)
+    held = {}
+    for m, r in zip(motions, result.motions):
+        failed = r.episode.failure_frame_any_body
+        held[m] = min(ticks, r.episode.frames if failed is None else failed)
+    return held
 
 
 def main() -> None:
@@ -65,11 +66,11 @@ def main() -> None:
     variants = {'best': base, 'average': replace(base, selection='average')}
     env_config = replace(tracker_env_config(imitator.env_config, base), num_workers=1)
     rows = []
+    alone = _held_alone(policy, imitator, library, motions, ticks)
     with ImitationEnv(env_config, library, auto_reset=False) as env:
         for m in motions:
             length = min(ticks, int(env.tracks[m].num_frames) - 1)
-            row = {'motion': library.names[m], 'alone': _policy_alone(env, policy, m,
-                                                                      length) / 30.0}
+            row = {'motion': library.names[m], 'alone': min(alone[m], length) / 30.0}
             for name, config in variants.items():
                 t0 = time.perf_counter()
                 result = track(env, policy, m, config)

@@ -33,6 +33,7 @@ def test_a_written_demo_reads_back_and_paths_are_cut_at_their_first_failure(tmp_
     back = read_demo(tmp_path / 'a.npz')
     np.testing.assert_array_equal(back.actions, a.actions)
     assert back.sim_ticks == a.sim_ticks and back.retries == 1 and back.first_failure() == 2
+    assert not back.success() and read_demo(tmp_path / 'b.npz').success()
     demos = read_demos((str(tmp_path),), OBS)
     assert demos.motions == ('a', 'b') and len(demos) == 5
     assert demos.kept_fraction == pytest.approx(5 / 9)
@@ -62,6 +63,10 @@ def test_bad_demo_folders_are_refused_with_what_to_do(tmp_path):
     write_demo(tmp_path, _tracked('a', [0.1, 0.1]), 'x')
     with pytest.raises(PolicyConfigError, match='size'):
         read_demos((str(tmp_path),), OBS + 1)
+    np.savez(tmp_path / 'foreign.npz', format=np.array('something_else'))
+    with pytest.raises(PolicyConfigError, match='foreign.npz cannot be read'):
+        read_demos((str(tmp_path),), OBS)
+    (tmp_path / 'foreign.npz').unlink()
     (tmp_path / 'broken.npz').write_bytes(b'not a zip')
     with pytest.raises(PolicyConfigError, match='broken.npz cannot be read'):
         read_demos((str(tmp_path),), OBS)

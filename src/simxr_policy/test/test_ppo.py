@@ -141,20 +141,26 @@ def test_adaptive_learning_rate_follows_the_kl():
         PPOConfig(lr_schedule='cosine')
 
 
+def _filled_rollout(model, steps, n, done):
+    """Return a rollout of ``model`` on random 3-D observations, every done flag ``done``."""
+    buf = RolloutBuffer(steps, n, 3, 2)
+    for t in range(steps):
+        obs = torch.randn(n, 3)
+        with torch.no_grad():
+            dist = model.distribution(obs)
+            act = dist.sample()
+        buf.add(t, obs, act, dist.log_prob(act).sum(-1), torch.randn(n),
+                torch.full((n,), done), model.value(obs).detach())
+    adv, ret = compute_gae(buf.rewards, buf.values, buf.dones, torch.zeros(n), 0.9, 0.95)
+    return buf, adv, ret
+
+
 def test_critic_only_update_leaves_the_actor_as_it_was():
     torch.manual_seed(0)
     model = ActorCritic(3, 2, NetworkConfig(actor_hidden=(16,), critic_hidden=(16,)))
     opt = torch.optim.Adam(model.parameters(), lr=1e-2)
     n, cfg = 32, PPOConfig(rollout_steps=2, epochs=2, minibatches=2)
-    buf = RolloutBuffer(2, n, 3, 2)
-    for t in range(2):
-        obs = torch.randn(n, 3)
-        with torch.no_grad():
-            dist = model.distribution(obs)
-            act = dist.sample()
-        buf.add(t, obs, act, dist.log_prob(act).sum(-1), torch.randn(n), torch.ones(n),
-                model.value(obs).detach())
-    adv, ret = compute_gae(buf.rewards, buf.values, buf.dones, torch.zeros(n), 0.9, 0.95)
+    buf, adv, ret = _filled_rollout(model, 2, n, done=1.0)
     before = {k: v.clone() for k, v in model.state_dict().items()}
     stats = ppo_update(model, opt, buf.flat(adv, ret), cfg, train_actor=False)
     after = model.state_dict()
@@ -170,15 +176,7 @@ def test_update_with_the_smoothness_loss_reports_it():
     model = ActorCritic(3, 2, NetworkConfig(actor_hidden=(16,), critic_hidden=(16,)))
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
     n, cfg = 16, PPOConfig(rollout_steps=3, epochs=1, minibatches=1, smooth_coef=10.0)
-    buf = RolloutBuffer(3, n, 3, 2)
-    for t in range(3):
-        obs = torch.randn(n, 3)
-        with torch.no_grad():
-            dist = model.distribution(obs)
-            act = dist.sample()
-        buf.add(t, obs, act, dist.log_prob(act).sum(-1), torch.randn(n), torch.zeros(n),
-                model.value(obs).detach())
-    adv, ret = compute_gae(buf.rewards, buf.values, buf.dones, torch.zeros(n), 0.9, 0.95)
+    buf, adv, ret = _filled_rollout(model, 3, n, done=0.0)
     stats = ppo_update(model, opt, buf.flat(adv, ret, with_next=True), cfg)
     assert stats['smooth_loss'] > 0.0
     off = ppo_update(model, opt, buf.flat(adv, ret), PPOConfig(rollout_steps=3, epochs=1,

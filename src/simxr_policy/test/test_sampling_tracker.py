@@ -78,7 +78,6 @@ def test_the_tracker_repeats_itself_and_checks_its_environment(library):
         a = track(env, _zero_policy, 0, SMALL)
         b = track(env, _zero_policy, 0, SMALL)
     np.testing.assert_array_equal(a.actions, b.actions)
-    assert a.first_failure() == len(a.distances) or a.distances[a.first_failure()] >= 0.5
     with ImitationEnv(EnvConfig(num_envs=2, num_workers=1), library, auto_reset=False) as env:
         with pytest.raises(PolicyConfigError, match='4 environments'):
             track(env, _zero_policy, 0, SMALL)

@@ -20,11 +20,14 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-
+from simxr_policy.core.env import ImitationEnv
+from simxr_policy.core.imitator import Imitator
 from simxr_policy.core.sampling_tracker import (track, TrackedMotion, tracker_env_config,
                                                 TrackerConfig)
 from simxr_policy.core.termination import EVAL_DISTANCE
 from simxr_policy.errors import PolicyConfigError
+from simxr_sim.core.reference import build_library
+import torch
 
 FORMAT = 'simxr_tracker_demo'
 
@@ -89,13 +92,12 @@ def read_demo(path: str | Path) -> TrackedMotion:
     """Read one demonstration file; a damaged or foreign one raises PolicyConfigError."""
     try:
         with np.load(path) as data:
-            if 'format' in data and str(data['format']) != FORMAT:
+            if str(data['format']) != FORMAT:
                 raise ValueError(f'format {data["format"]!s}, not {FORMAT}')
             return TrackedMotion(str(data['name']), data['observations'].astype(np.float32),
                                  data['actions'].astype(np.float32),
                                  data['distances'].astype(np.float64),
-                                 int(data['sim_ticks']),
-                                 int(data['retries']) if 'retries' in data else 0)
+                                 int(data['sim_ticks']), int(data['retries']))
     except (OSError, ValueError, KeyError, EOFError) as exc:
         raise PolicyConfigError(f'demonstration {path} cannot be read ({exc}); delete it and '
                                 'run simxr train track again') from None
@@ -149,12 +151,7 @@ def track_motions(checkpoint: str | Path, specs: tuple[str, ...], out: str | Pat
     whose file is in ``out`` already are skipped (a killed run resumes where it stopped).
     ``progress(i, n, tracked_or_None, name)`` follows each motion.
     """
-    import torch
-
-    from simxr_policy.core.env import ImitationEnv
-    from simxr_policy.core.imitator import Imitator
-    from simxr_policy.core.train_run import deterministic_policy
-    from simxr_sim.core.reference import build_library
+    from simxr_policy.core.train_run import deterministic_policy  # it imports this module
 
     index, count = shard
     if not 0 <= index < count:

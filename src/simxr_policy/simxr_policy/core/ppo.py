@@ -205,7 +205,8 @@ def pretrain_on_demos(model: ActorCritic, demos: tuple[torch.Tensor, torch.Tenso
             obs, act = scored
             return float((model.actor(model.obs_norm(obs)) - act).pow(2).mean())
 
-    losses, best = [score()], (score(), 0, copy.deepcopy(model.actor.state_dict()))
+    losses = [score()]
+    best = (losses[0], 0, copy.deepcopy(model.actor.state_dict()))
     for step in range(1, steps + 1):
         loss = cloning_loss(model, demos, batch_size)
         optimizer.zero_grad()

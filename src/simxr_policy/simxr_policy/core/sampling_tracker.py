@@ -129,7 +129,8 @@ class TrackedMotion:
 
     def success(self, distance_m: float = EVAL_DISTANCE) -> bool:
         """Whether no body got ``distance_m`` or farther from the reference."""
-        return bool(len(self.distances)) and float(self.distances.max()) < distance_m
+        return bool(len(self.distances)) and \
+            self.first_failure(distance_m) == len(self.distances)
 
 
 def tracker_env_config(env: EnvConfig, config: TrackerConfig) -> EnvConfig:

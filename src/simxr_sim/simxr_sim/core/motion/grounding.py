@@ -31,6 +31,7 @@ import numpy as np
 
 from simxr_sim.errors import MotionError
 
+from .filters import moving_average, rolling_min
 from .motion import fk, foot_sole_heights, ground_align, Motion
 from ..humanoid import smpl
 
@@ -66,21 +67,6 @@ class StanceGroundingConfig:
                                   'must be > 0')
 
 
-def _rolling_min(x: np.ndarray, half: int) -> np.ndarray:
-    """Minimum of ``x`` (T,) over the centred window of ``2 half + 1`` frames."""
-    padded = np.pad(x, half, mode='edge')
-    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1)
-    return windows.min(axis=1)
-
-
-def _moving_average(x: np.ndarray, half: int) -> np.ndarray:
-    """Mean of ``x`` (T,) over the centred window of ``2 half + 1`` frames (edges held)."""
-    if half < 1:
-        return x
-    padded = np.pad(x, half, mode='edge')
-    return np.convolve(padded, np.ones(2 * half + 1) / (2 * half + 1), mode='valid')
-
-
 def planted_feet(motion: Motion, config: StanceGroundingConfig = StanceGroundingConfig()
                  ) -> tuple[np.ndarray, np.ndarray]:
     """
@@ -98,7 +84,7 @@ def planted_feet(motion: Motion, config: StanceGroundingConfig = StanceGrounding
     else:
         speed = np.zeros((motion.num_frames, 2))
     half = max(1, int(round(0.5 * config.window_s * motion.fps)))
-    nearby_low = _rolling_min(sole.min(axis=1), half)
+    nearby_low = rolling_min(sole.min(axis=1), 2 * half + 1)
     planted = (speed < config.planted_speed_mps) & \
         (sole - nearby_low[:, None] < config.planted_height_m)
     return planted, sole
@@ -114,7 +100,7 @@ def stance_shift(motion: Motion, config: StanceGroundingConfig = StanceGrounding
     on_floor = np.where(planted, sole, np.inf).min(axis=1)
     frames = np.arange(motion.num_frames)
     shift = np.interp(frames, frames[any_planted], on_floor[any_planted])
-    shift = _moving_average(shift, int(round(0.5 * config.smooth_s * motion.fps)))
+    shift = moving_average(shift, 2 * int(round(0.5 * config.smooth_s * motion.fps)) + 1)
     return np.minimum(shift, sole.min(axis=1))
 
 

@@ -19,6 +19,7 @@ import dataclasses
 import numpy as np
 from simxr_sim.errors import MotionError
 
+from .filters import moving_average, rolling_min
 from .ik import solve_leg
 from .motion import ground_align, Motion
 from .retarget import smpl_rest_positions
@@ -63,14 +64,6 @@ class _Plan:
     pelvis_roll: np.ndarray
     pelvis_pitch: np.ndarray
     local: dict[str, np.ndarray]      # upper-body local rotations (T, 3, 3)
-
-
-def _smooth(x: np.ndarray, width: int) -> np.ndarray:
-    if width <= 1:
-        return x
-    k = np.ones(width) / width
-    pad = np.pad(x, (width // 2, width - 1 - width // 2), mode='edge')
-    return np.convolve(pad, k, mode='valid')
 
 
 def _constants(hs: float) -> dict[str, float]:
@@ -244,9 +237,8 @@ def _pelvis_height(plan: _Plan, c: dict[str, float], fps: float) -> np.ndarray:
         allowed = plan.feet[side][:, 2] + np.sqrt(np.maximum(reach ** 2 - horiz ** 2, 0.0))
         z = np.minimum(z, allowed + c['hip_below'])
     width = max(1, int(round(0.12 * fps)))
-    pad = np.pad(z, (width // 2, width - 1 - width // 2), mode='edge')
-    zmin = np.lib.stride_tricks.sliding_window_view(pad, width).min(axis=1)
-    return np.minimum(_smooth(zmin, width), z)  # a smoothed lower envelope
+    # a smoothed lower envelope
+    return np.minimum(moving_average(rolling_min(z, width), width), z)
 
 
 def generate(config: ProceduralConfig = ProceduralConfig()) -> Motion:
