@@ -85,3 +85,19 @@ def test_the_tracker_repeats_itself_and_checks_its_environment(library):
         TrackerConfig(num_samples=1)
     with pytest.raises(PolicyConfigError, match='selection'):
         TrackerConfig(selection='worst')
+
+
+@pytest.mark.parametrize('selection', ['best', 'average'])
+def test_a_candidate_whose_physics_diverged_is_never_kept(library, selection):
+    # Every candidate but the first gets non-finite targets: the batch flags it as diverged
+    # and puts it back with zero velocities, which no actuator could do; only candidate 0
+    # (the policy's own zero action, no noise) may be committed.
+    def diverging_policy(obs):
+        action = np.zeros((len(obs), smpl.NUM_DOF))
+        action[1:] = np.nan
+        return action
+
+    with _tracker_env(library) as env:
+        result = track(env, diverging_policy, 0, replace(SMALL, selection=selection))
+    np.testing.assert_array_equal(result.actions, 0.0)
+    assert np.isfinite(result.distances).all()

@@ -142,15 +142,22 @@ def tracker_env_config(env: EnvConfig, config: TrackerConfig) -> EnvConfig:
 def _play(env: ImitationEnv, policy: Policy, obs: np.ndarray, ticks: int,
           noise: np.ndarray | None, config: TrackerConfig
           ) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray], np.ndarray]:
-    """Play ``ticks`` ticks; return (obs, [obs], [actions], distances (ticks, N)), costs added."""
+    """
+    Play ``ticks`` ticks; return (obs, [obs], [actions], distances (ticks, N)), costs added.
+
+    A candidate whose physics diverged was put back with zero velocities by the batch, a
+    state no actuator can reach: its return becomes -inf and its distance inf, so it is
+    never kept (a search where every candidate diverged counts as a failure).
+    """
     seen, taken, dist = [], [], np.zeros((ticks, env.num_envs))
     for t in range(ticks):
         action = policy(obs) + (0.0 if noise is None else noise[t])
         seen.append(obs)
         taken.append(action)
         out = env.step(action, None)
-        obs, dist[t] = out.obs, out.distance
+        obs, dist[t] = out.obs, np.where(out.terminated, np.inf, out.distance)
         env.returns -= config.fail_penalty * (out.distance >= config.fail_distance_m)
+        env.returns[out.terminated] = -np.inf
     return obs, seen, taken, dist
 
 
@@ -183,9 +190,12 @@ def _search(env: ImitationEnv, policy: Policy, motion: int, start: _Window, tick
     spent = env.num_envs * (ticks + ahead)
     if config.selection == 'average':
         # MPPI: the candidates' noise weighted by exp(return / temperature), then played.
-        scaled = (env.returns - env.returns.max()) / (
-            config.temperature * max(float(env.returns.std()), 1e-9))
-        weights = np.exp(scaled) / np.exp(scaled).sum()
+        finite = np.isfinite(env.returns)
+        spread = float(env.returns[finite].std()) if finite.any() else 0.0
+        scaled = (env.returns - env.returns.max()) / (config.temperature * max(spread, 1e-9))
+        weights = np.exp(np.where(finite, scaled, -np.inf)) if finite.any() else \
+            np.eye(env.num_envs)[0]
+        weights = weights / weights.sum()
         mean = np.einsum('k,tkd->td', weights, noise)
         obs = env.branch(start.snapshot, motion, start.frame)
         obs, seen, taken, dist = _play(env, policy, obs, ticks,
