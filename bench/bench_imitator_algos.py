@@ -10,7 +10,8 @@ in ``--out``).
 
 The default variants are PPO against SuperTrack. ``--variant LABEL=ALGO[,KEY=VALUE...]``
 replaces them: ``--variant control=ppo --variant gamma99=ppo,ppo.gamma=0.99`` compares a
-hyper-parameter (``KEY=VALUE`` are ``--set`` overrides of the config).
+hyper-parameter (``KEY=VALUE`` are ``--set`` overrides of the config; a list value keeps its
+commas: ``--variant ahead=ppo,env.future_ticks=[5,15]``).
 
 The training motions are ``--train-clips`` clips evenly spread over a motion list (default
 the flat-foot Bandai train split of ``simxr motion import``; 0: all of it); the held-out
@@ -24,6 +25,7 @@ Usage: python bench/bench_imitator_algos.py [--minutes 25] [--train-clips 128]
 import argparse
 from dataclasses import replace
 from pathlib import Path
+import re
 import sys
 import time
 
@@ -51,7 +53,8 @@ def motion_subset(listing: Path, count: int, out: Path) -> Path:
 def parse_variant(text: str) -> tuple[str, str, list[str]]:
     """Return (label, algo, overrides) of ``LABEL=ALGO[,KEY=VALUE...]``; ValueError if bad."""
     label, _, rest = text.partition('=')
-    algo, *overrides = rest.split(',')
+    # commas inside brackets belong to a list value: env.future_ticks=[5,15]
+    algo, *overrides = re.split(r',(?![^\[]*\])', rest)
     if not label or algo not in ALGOS or any('=' not in o for o in overrides):
         raise ValueError(f'--variant {text!r}: expected LABEL=ALGO[,KEY=VALUE...] with ALGO '
                          f'one of {", ".join(ALGOS)}')

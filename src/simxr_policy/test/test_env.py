@@ -72,6 +72,36 @@ def test_batched_references_and_resets_match_the_tracks(library):
         np.testing.assert_array_equal(env.observe(ids), env.observe()[ids])
 
 
+def test_future_frames_in_the_observation_match_the_imitator_s_own_path(library):
+    """The env's future goals clamp at the last frame; ``Imitator.act`` reads the same."""
+    import torch
+    from simxr_policy.core.imitator import Imitator
+    from simxr_policy.core.networks import ActorCritic
+    from simxr_sim.core.humanoid.accessors import HumanoidStateArrays
+    cfg = EnvConfig(num_envs=2, num_workers=1, future_ticks=(5, 15))
+    with ImitationEnv(cfg, library) as env:
+        last = library[TINY_MOTIONS[1]].num_frames - 1
+        env.reset(np.arange(2), np.array([1, 1]), np.array([0, last - 8]))
+        env.state = env.physics.read_state()
+        obs = env.observe()
+        assert obs.shape == (2, observation_size(24, 2))
+        base = observation_size()
+        # 15 ticks ahead of frame last - 8 is past the end: the last frame, as 8 ahead is
+        env.frame[1] = last - 15
+        clamped = env.observe()
+        np.testing.assert_array_equal(obs[1, base + 216:], clamped[1, base + 216:])
+        model = ActorCritic(cfg.obs_size, 69)
+        torch.nn.init.normal_(model.actor[-1].weight, std=0.1)
+        imitator = Imitator(model, cfg, {})
+        state = HumanoidStateArrays(**{k: getattr(env.state, k)[0] for k in (
+            'time', 'body_pos', 'body_quat', 'body_lin_vel', 'body_ang_vel', 'joint_pos',
+            'joint_vel', 'floor_contact', 'joint_torque')})
+        want = env.targets(model.act_deterministic(torch.as_tensor(
+            obs, dtype=torch.float32)).numpy().astype(np.float64))[0]
+        got = imitator.act(state, library[TINY_MOTIONS[1]], 0)
+        np.testing.assert_allclose(got, want, atol=1e-6)
+
+
 def test_absolute_scale_and_config_errors():
     scale = absolute_action_scale()
     assert scale.shape == (69,) and scale.max() == pytest.approx(np.pi)

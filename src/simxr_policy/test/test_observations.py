@@ -66,3 +66,25 @@ def test_goal_is_zero_difference_on_the_reference():
 
 def test_rot6d_of_identity():
     np.testing.assert_array_equal(ob.rot6d(np.eye(3)), [1, 0, 0, 0, 1, 0])
+
+
+def test_future_goals_repeat_the_root_relative_goal_of_later_frames():
+    rng = np.random.default_rng(4)
+    sim, ref, later, latest = (_random_frame(rng) for _ in range(4))
+    obs = ob.observation(sim, ref, None, (later, latest))
+    assert obs.shape == (3, ob.observation_size(24, 2)) == (3, 934 + 2 * 216)
+    np.testing.assert_array_equal(obs[:, :934], ob.observation(sim, ref))
+    sources = ob.future_feature_sources(24, 2)
+    for k, frame in enumerate((later, latest)):
+        # the features a frame gives as a future goal are those it gives as the next one
+        as_next = ob.observation(sim, frame)[:, sources[:216]]
+        np.testing.assert_allclose(obs[:, 934 + 216 * k:934 + 216 * (k + 1)], as_next,
+                                   atol=1e-12)
+    yaw = rng.uniform(-np.pi, np.pi, 3)
+    shift = np.concatenate([rng.normal(0, 5, (3, 2)), np.zeros((3, 1))], axis=1)
+    moved = ob.observation(*(_transform(f, yaw, shift) for f in (sim, ref)), None,
+                           tuple(_transform(f, yaw, shift) for f in (later, latest)))
+    np.testing.assert_allclose(moved, obs, atol=1e-9)
+    subset = np.array([0, 15])
+    assert ob.observation(sim, ref, subset, (later,)).shape == (3, 358 + 48 + 18)
+    assert len(ob.future_feature_sources(2, 1)) == 18

@@ -41,3 +41,27 @@ def test_a_field_added_since_a_checkpoint_counts_as_its_default():
     defaults = {'seed': 0, 'critic_warmup_iterations': 0, 'env': {'num_envs': 64, 'k': 1}}
     assert _with_defaults(stored, defaults) == {
         'seed': 3, 'critic_warmup_iterations': 0, 'env': {'num_envs': 8, 'k': 1}}
+
+
+def test_a_policy_without_future_frames_warm_starts_one_with_them_unchanged():
+    from simxr_policy.core.env import EnvConfig
+    from simxr_policy.core.observations import future_feature_sources
+    plain = TrainConfig()
+    ahead = replace(plain, env=replace(plain.env, future_ticks=(5, 15)))
+    old = ActorCritic(plain.env.obs_size, 69, NetworkConfig())
+    warm_start(old, shipped_checkpoint())
+    new = ActorCritic(ahead.env.obs_size, 69, NetworkConfig())
+    warm_start(new, shipped_checkpoint(), ahead.env)
+    obs = torch.randn(8, ahead.env.obs_size, dtype=torch.float64) * 0.3
+    sources = torch.as_tensor(future_feature_sources(24, 2))
+    base = plain.env.obs_size
+    assert torch.equal(new.obs_norm.mean[base:], old.obs_norm.mean[sources])
+    # the new inputs have zero weight: the same actions whatever the frames ahead hold
+    torch.testing.assert_close(new.act_deterministic(obs.float()),
+                               old.act_deterministic(obs[:, :base].float()))
+    with pytest.raises(PolicyConfigError, match='future_ticks'):
+        EnvConfig(future_ticks=(1, 5))
+    with pytest.raises(PolicyConfigError, match='future_ticks'):
+        EnvConfig(future_ticks=(15, 5))
+    with pytest.raises(PolicyConfigError, match='supertrack'):
+        replace(ahead, algo='supertrack')

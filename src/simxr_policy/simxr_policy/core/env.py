@@ -55,6 +55,9 @@ class EnvConfig:
         action_mode: 'residual' (over the reference pose) or 'absolute' (PHC).
         residual_scale: rad per unit action in residual mode.
         tracked_bodies: bodies in the goal (empty: all 24).
+        future_ticks: further reference frames in the observation, as ticks ahead of the
+            current one (the goal is 1 tick ahead; e.g. (5, 15): a sixth and a half second
+            ahead), each increasing and above 1; clamped to the motion's last frame.
         random_start: start episodes at a uniformly random frame (else frame 0).
         humanoid: the model and integration settings.
         reward: the reward terms.
@@ -68,6 +71,7 @@ class EnvConfig:
     action_mode: str = 'residual'
     residual_scale: float = 0.5
     tracked_bodies: tuple[str, ...] = ()
+    future_ticks: tuple[int, ...] = ()
     random_start: bool = True
     humanoid: HumanoidConfig = field(default_factory=HumanoidConfig)
     reward: reward_lib.RewardConfig = field(default_factory=reward_lib.RewardConfig)
@@ -84,6 +88,10 @@ class EnvConfig:
             raise PolicyConfigError('EnvConfig.max_distance and residual_scale must be > 0')
         if self.max_episode_ticks is not None and self.max_episode_ticks < 1:
             raise PolicyConfigError('EnvConfig.max_episode_ticks must be >= 1 or None')
+        ahead = [int(k) for k in self.future_ticks]
+        if any(k <= 1 for k in ahead) or ahead != sorted(set(ahead)):
+            raise PolicyConfigError(f'EnvConfig.future_ticks = {self.future_ticks!r} must be '
+                                    'increasing tick counts above 1, e.g. [5, 15]')
         unknown = [b for b in self.tracked_bodies if b not in smpl.BODY_NAMES]
         if unknown:
             raise PolicyConfigError(f'EnvConfig.tracked_bodies has unknown bodies {unknown}; '
@@ -98,7 +106,7 @@ class EnvConfig:
     @property
     def obs_size(self) -> int:
         """Size of one observation."""
-        return obs_lib.observation_size(len(self.tracked_indices))
+        return obs_lib.observation_size(len(self.tracked_indices), len(self.future_ticks))
 
 
 def absolute_action_scale() -> np.ndarray:
@@ -299,13 +307,13 @@ class ImitationEnv:
 
         With ``env_ids`` (K,), only those environments' rows (K, D), the same values.
         """
-        sim = body_frame(self.state)
-        if env_ids is None:
-            return obs_lib.observation(sim, self.reference(self.frame + 1), self._bodies)
-        sim = obs_lib.BodyFrame(pos=sim.pos[env_ids], rot=sim.rot[env_ids],
-                                lin_vel=sim.lin_vel[env_ids], ang_vel=sim.ang_vel[env_ids])
-        ref = self.reference(self.frame[env_ids] + 1, self.motion[env_ids])
-        return obs_lib.observation(sim, ref, self._bodies)
+        sim, frame, motion = body_frame(self.state), self.frame, self.motion
+        if env_ids is not None:
+            sim = obs_lib.BodyFrame(pos=sim.pos[env_ids], rot=sim.rot[env_ids],
+                                    lin_vel=sim.lin_vel[env_ids], ang_vel=sim.ang_vel[env_ids])
+            frame, motion = frame[env_ids], motion[env_ids]
+        future = tuple(self.reference(frame + k, motion) for k in self.config.future_ticks)
+        return obs_lib.observation(sim, self.reference(frame + 1, motion), self._bodies, future)
 
     # --- ticks ----------------------------------------------------------------------------
     def targets(self, action: np.ndarray) -> np.ndarray:

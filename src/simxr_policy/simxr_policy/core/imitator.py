@@ -20,7 +20,7 @@ from simxr_policy.core.config_io import from_dict
 from simxr_policy.core.env import absolute_action_scale, body_frame, EnvConfig, ImitationEnv
 from simxr_policy.core.evaluate import EvalResult, evaluate
 from simxr_policy.core.networks import ActorCritic, NetworkConfig
-from simxr_policy.errors import CheckpointError, PolicyInputError
+from simxr_policy.errors import CheckpointError, PolicyConfigError, PolicyInputError
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.humanoid.accessors import HumanoidStateArrays
 from simxr_sim.core.humanoid.model import fingerprint, HumanoidConfig
@@ -81,11 +81,9 @@ class Imitator:
             k: np.asarray(getattr(state, k))[None] for k in
             ('time', 'body_pos', 'body_quat', 'body_lin_vel', 'body_ang_vel', 'joint_pos',
              'joint_vel', 'floor_contact', 'joint_torque')}))
-        ref = obs_lib.BodyFrame(pos=track.body_pos[nxt][None],
-                                rot=quat_to_mat(track.body_quat[nxt])[None],
-                                lin_vel=track.body_lin_vel[nxt][None],
-                                ang_vel=track.body_ang_vel[nxt][None])
-        obs = obs_lib.observation(sim, ref, self._bodies)
+        ref, future = _track_frame(track, nxt), tuple(
+            _track_frame(track, frame + k) for k in self.env_config.future_ticks)
+        obs = obs_lib.observation(sim, ref, self._bodies, future)
         if not np.isfinite(obs).all():
             raise PolicyInputError('the humanoid state has NaN or Inf entries')
         action = self.model.act_deterministic(torch.as_tensor(obs, dtype=torch.float32))
@@ -101,7 +99,13 @@ class Imitator:
 
         ``ref_hinges`` (N, 69): the hinge angles of that reference frame, which the residual
         action is added to (KinPoly-v gives a predicted pose instead of a motion's frame).
+        An imitator that also reads frames further ahead cannot: one frame is all there is.
         """
+        if self.env_config.future_ticks:
+            raise PolicyConfigError(
+                f'this imitator reads reference frames {self.env_config.future_ticks} ticks '
+                'ahead too; a predicted next frame alone cannot drive it (use an imitator '
+                'trained without future_ticks)')
         obs = obs_lib.observation(sim, ref, self._bodies)
         if not np.isfinite(obs).all():
             raise PolicyInputError('the humanoid state or the reference has NaN or Inf')
@@ -110,6 +114,15 @@ class Imitator:
         if self.env_config.action_mode == 'absolute':
             return self._abs_scale * action
         return ref_hinges + self.env_config.residual_scale * action
+
+
+def _track_frame(track: ReferenceTrack, frame: int) -> obs_lib.BodyFrame:
+    """One frame (clamped to the track) as a batch of one reference."""
+    i = min(max(frame, 0), track.num_frames - 1)
+    return obs_lib.BodyFrame(pos=track.body_pos[i][None],
+                             rot=quat_to_mat(track.body_quat[i])[None],
+                             lin_vel=track.body_lin_vel[i][None],
+                             ang_vel=track.body_ang_vel[i][None])
 
 
 def evaluate_imitator(imitator: Imitator, library: MotionLibrary, record: Collection[str] = (),

@@ -17,6 +17,10 @@ Layout (24 bodies, all tracked, float32 at the network):
 - goal per tracked body (24): position difference to the next reference frame (3), rotation
   difference (6), linear and angular velocity differences (3 + 3), the reference position
   relative to the humanoid's root (3) and the reference rotation (6). 24 bodies: 576.
+- future goal (optional), per further reference frame and tracked body: the reference
+  position relative to the humanoid's root (3) and the reference rotation (6), the last two
+  terms of the goal again for a frame further ahead (``EnvConfig.future_ticks``). 24 bodies:
+  216 a frame. What a sampling-based tracker gets by looking ahead, a policy gets here.
 
 6-D rotation: the first two columns of the rotation matrix (Zhou et al. 2019), flattened
 column-major, i.e. ``(R[:, 0], R[:, 1])``.
@@ -35,6 +39,8 @@ from simxr_sim.core.humanoid import smpl
 
 PROPRIO_SIZE = 1 + 3 * (smpl.NUM_BODIES - 1) + 6 * smpl.NUM_BODIES + 6 * smpl.NUM_BODIES
 GOAL_SIZE_PER_BODY = 24
+FUTURE_SIZE_PER_BODY = 9
+_GOAL_VECTORS, _FUTURE_VECTORS = GOAL_SIZE_PER_BODY // 3, FUTURE_SIZE_PER_BODY // 3
 
 
 @dataclass(frozen=True)
@@ -78,9 +84,25 @@ def goal_size(num_tracked: int) -> int:
     return GOAL_SIZE_PER_BODY * num_tracked
 
 
-def observation_size(num_tracked: int = smpl.NUM_BODIES) -> int:
-    """Size of a full observation (proprioception + goal)."""
-    return PROPRIO_SIZE + goal_size(num_tracked)
+def observation_size(num_tracked: int = smpl.NUM_BODIES, num_future: int = 0) -> int:
+    """Size of a full observation (proprioception + goal + ``num_future`` future goals)."""
+    return PROPRIO_SIZE + goal_size(num_tracked) + \
+        num_future * FUTURE_SIZE_PER_BODY * num_tracked
+
+
+def future_feature_sources(num_tracked: int, num_future: int) -> np.ndarray:
+    """
+    Return where (F * 9 * B,) the next frame's goal features the future ones repeat sit.
+
+    Entry ``k`` is where in the observation the feature that future-goal entry ``k`` repeats
+    for a later frame sits (root-relative position and rotation of the same body): a warm
+    start from a policy without future frames starts their statistics from these.
+    """
+    first_goal = PROPRIO_SIZE + np.arange(num_tracked)[:, None] * GOAL_SIZE_PER_BODY
+    # goal vectors 5 (position from the root), 6 and 7 (rotation columns), 3 entries each
+    per_body = first_goal + 3 * (_GOAL_VECTORS - _FUTURE_VECTORS) + np.arange(
+        FUTURE_SIZE_PER_BODY)[None]
+    return np.tile(per_body.reshape(-1), num_future)
 
 
 def heading_yaw(root_rot: np.ndarray) -> np.ndarray:
@@ -168,6 +190,16 @@ def _goal_vectors(sim: BodyFrame, ref: BodyFrame, bodies: np.ndarray | None,
     out[:, :, 6:] = _xp(rr).swapaxes(rr[..., :, :2], -1, -2)
 
 
+def _future_vectors(sim: BodyFrame, future: tuple[BodyFrame, ...], bodies: np.ndarray | None,
+                    out: np.ndarray) -> None:
+    """Write the world vectors (N, F, B, 3, 3) of the future goals into ``out``."""
+    idx = slice(None) if bodies is None else np.asarray(bodies)
+    for f, ref in enumerate(future):
+        rp, rr = ref.pos[:, idx], ref.rot[:, idx]
+        out[:, f, :, 0] = rp - sim.pos[:, :1]
+        out[:, f, :, 1:] = _xp(rr).swapaxes(rr[..., :, :2], -1, -2)
+
+
 def _num_tracked(bodies: np.ndarray | None) -> int:
     return smpl.NUM_BODIES if bodies is None else len(bodies)
 
@@ -190,18 +222,28 @@ def imitation_goal(sim: BodyFrame, ref: BodyFrame,
 
 
 def observation(sim: BodyFrame, ref: BodyFrame | None,
-                bodies: np.ndarray | None = None) -> np.ndarray:
+                bodies: np.ndarray | None = None,
+                future: tuple[BodyFrame, ...] = ()) -> np.ndarray:
     """
-    Concatenate proprioception and goal: (N, 358 + 24 B); without ``ref``, the former only.
+    Concatenate proprioception, goal and future goals: (N, 358 + 24 B + 9 B F).
 
-    All vectors are gathered in world axes and turned into the heading frame in one pass.
+    ``ref`` is the next reference frame (None: proprioception only), ``future`` the F
+    frames further ahead. All vectors are gathered in world axes and turned into the
+    heading frame in one pass.
     """
+    if ref is None and future:
+        raise ValueError('future goals need the next reference frame too')
     c, s = _heading_cos_sin(sim.rot[:, 0])
-    n, k = sim.pos.shape[0], _PROPRIO_VECTORS
-    vectors = _new(sim.pos, (n, k + (0 if ref is None else 8 * _num_tracked(bodies)), 3))
+    n, k, b = sim.pos.shape[0], _PROPRIO_VECTORS, _num_tracked(bodies)
+    goal = 0 if ref is None else _GOAL_VECTORS * b
+    vectors = _new(sim.pos, (n, k + goal + _FUTURE_VECTORS * b * len(future), 3))
     _proprio_vectors(sim, vectors[:, :k])
     if ref is not None:
-        _goal_vectors(sim, ref, bodies, c, s, vectors[:, k:].reshape(n, -1, 8, 3))
+        _goal_vectors(sim, ref, bodies, c, s,
+                      vectors[:, k:k + goal].reshape(n, -1, _GOAL_VECTORS, 3))
+    if future:
+        _future_vectors(sim, future, bodies, vectors[:, k + goal:].reshape(
+            n, len(future), b, _FUTURE_VECTORS, 3))
     out = _new(sim.pos, (n, 1 + 3 * vectors.shape[1]))
     out[:, 0] = sim.pos[:, 0, 2]
     out[:, 1:] = _yaw(c, s, vectors).reshape(n, -1)

@@ -18,10 +18,10 @@ from typing import Callable, Iterator
 
 import numpy as np
 from simxr_eval.core.criteria import ANY_BODY
-from simxr_policy.core import checkpoint as ckpt
+from simxr_policy.core import checkpoint as ckpt, observations as obs_lib
 from simxr_policy.core.config_io import to_dict
 from simxr_policy.core.demos import Demos, read_demos
-from simxr_policy.core.env import ImitationEnv
+from simxr_policy.core.env import EnvConfig, ImitationEnv
 from simxr_policy.core.evaluate import EvalResult, evaluate
 from simxr_policy.core.networks import ActorCritic
 from simxr_policy.core.ppo import pretrain_on_demos
@@ -42,16 +42,20 @@ def load_library(config: TrainConfig, specs: tuple[str, ...] | None = None) -> M
                          h.height_scale)
 
 
-def warm_start(model: ActorCritic, path: str | Path) -> None:
+def warm_start(model: ActorCritic, path: str | Path, env: EnvConfig | None = None) -> None:
     """
     Load the normalizer, actor and log-std of checkpoint ``path`` into ``model``.
 
     The humanoid may differ from the checkpoint's (e.g. another physics step): a warm start
-    is where a policy adapts to it; the network sizes must match.
+    is where a policy adapts to it; the network sizes must match, except that a checkpoint
+    without future reference frames warm-starts a model ``env`` gives some
+    (:func:`widen_for_future`).
     """
     state = ckpt.load(path)
     weights = {k: v for k, v in state.model_state().items()
                if k.startswith(('obs_norm.', 'actor.', 'log_std'))}
+    if env is not None and env.future_ticks:
+        weights = widen_for_future(weights, env)
     missing = [k for k in model.state_dict() if k.startswith(('obs_norm.', 'actor.', 'log_std'))
                and k not in weights]
     if missing:
@@ -62,6 +66,29 @@ def warm_start(model: ActorCritic, path: str | Path) -> None:
     except RuntimeError as exc:
         raise PolicyConfigError(f'{path} does not fit this network ({str(exc)[:120]}); use '
                                 'the network settings it was trained with') from None
+
+
+def widen_for_future(weights: dict[str, torch.Tensor], env: EnvConfig
+                     ) -> dict[str, torch.Tensor]:
+    """
+    Widen the normalizer and first actor layer of a policy without future frames for ``env``.
+
+    The new inputs get zero weights, so the widened policy acts exactly as the old one until
+    training gives them weight, and start from the statistics of the next frame's features
+    they repeat further ahead (``observations.future_feature_sources``). Weights already of
+    the new width are returned as they are.
+    """
+    width = obs_lib.observation_size(len(env.tracked_indices))
+    first = weights.get('actor.0.weight')
+    if first is None or first.shape[1] != width:
+        return weights
+    sources = torch.as_tensor(obs_lib.future_feature_sources(len(env.tracked_indices),
+                                                             len(env.future_ticks)))
+    out = dict(weights)
+    for key in ('obs_norm.mean', 'obs_norm.var'):
+        out[key] = torch.cat([weights[key], weights[key][sources]])
+    out['actor.0.weight'] = torch.cat([first, first.new_zeros(first.shape[0], len(sources))], 1)
+    return out
 
 
 def deterministic_policy(model: ActorCritic) -> Callable[[np.ndarray], np.ndarray]:
@@ -126,7 +153,7 @@ def set_up(config: TrainConfig, out: Path, library: MotionLibrary, resume: bool,
         resume_run(run, out / LAST)
         progress(f'resumed {out / LAST} at iteration {run.start_iteration}')
     elif config.init_from:
-        warm_start(model, config.init_from)
+        warm_start(model, config.init_from, config.env)
         progress(f'warm start from {config.init_from} (critic and optimizer fresh)')
     if config.demos:
         demos = read_demos(config.demos, config.env.obs_size)
