@@ -72,6 +72,32 @@ def test_batched_references_and_resets_match_the_tracks(library):
         np.testing.assert_array_equal(env.observe(ids), env.observe()[ids])
 
 
+def test_a_target_lead_adds_the_reference_velocity_in_the_env_and_the_imitator(library):
+    import torch
+    from simxr_policy.core.imitator import Imitator
+    from simxr_policy.core.networks import ActorCritic
+    cfg = EnvConfig(num_envs=1, num_workers=1, target_lead_s=0.05)
+    track = library[TINY_MOTIONS[1]]
+    with ImitationEnv(cfg, library) as env:
+        env.reset(np.arange(1), np.array([1]), np.array([7]))
+        env.state = env.physics.read_state()
+        np.testing.assert_allclose(env.targets(np.zeros((1, 69)))[0],
+                                   track.hinge_pos[8] + 0.05 * track.hinge_vel[8])
+        state = env.physics.read_state()
+        one = type(state)(**{k: getattr(state, k)[0] for k in (
+            'time', 'body_pos', 'body_quat', 'body_lin_vel', 'body_ang_vel', 'joint_pos',
+            'joint_vel', 'floor_contact', 'joint_torque')})
+        imitator = Imitator(ActorCritic(cfg.obs_size, 69), cfg, {})
+        action = imitator.model.act_deterministic(torch.as_tensor(
+            env.observe(), dtype=torch.float32)).numpy().astype(np.float64)
+        np.testing.assert_allclose(imitator.act(one, track, 7), env.targets(action)[0],
+                                   atol=1e-6)
+    with pytest.raises(PolicyConfigError, match='target_lead_s'):
+        EnvConfig(target_lead_s=0.05, action_mode='absolute')
+    with pytest.raises(PolicyConfigError, match='target_lead_s'):
+        EnvConfig(target_lead_s=-0.01)
+
+
 def test_future_frames_in_the_observation_match_the_imitator_s_own_path(library):
     """The env's future goals clamp at the last frame; ``Imitator.act`` reads the same."""
     import torch

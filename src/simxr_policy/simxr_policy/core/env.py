@@ -54,6 +54,11 @@ class EnvConfig:
         max_episode_ticks: tick budget of an episode (None: until the motion ends).
         action_mode: 'residual' (over the reference pose) or 'absolute' (PHC).
         residual_scale: rad per unit action in residual mode.
+        target_lead_s: in residual mode, the PD target leads the reference by this many
+            seconds of its hinge velocity (``q_ref + lead * dq_ref``). A position actuator's
+            damping ``kv dq`` makes it lag a moving target by ``kv / kp`` (0.1 s for every
+            joint here); the lead pays that back (a target velocity, in the only form the
+            actuator takes). 0: the reference pose alone, PHC's target.
         tracked_bodies: bodies in the goal (empty: all 24).
         future_ticks: further reference frames in the observation, as ticks ahead of the
             current one (the goal is 1 tick ahead; e.g. (5, 15): a sixth and a half second
@@ -70,6 +75,7 @@ class EnvConfig:
     max_episode_ticks: int | None = 300
     action_mode: str = 'residual'
     residual_scale: float = 0.5
+    target_lead_s: float = 0.0
     tracked_bodies: tuple[str, ...] = ()
     future_ticks: tuple[int, ...] = ()
     random_start: bool = True
@@ -86,6 +92,10 @@ class EnvConfig:
                                     f'{", ".join(ACTION_MODES)}')
         if not self.max_distance > 0.0 or not self.residual_scale > 0.0:
             raise PolicyConfigError('EnvConfig.max_distance and residual_scale must be > 0')
+        if not 0.0 <= self.target_lead_s <= 0.2 or (
+                self.target_lead_s and self.action_mode != 'residual'):
+            raise PolicyConfigError(f'EnvConfig.target_lead_s = {self.target_lead_s} must be '
+                                    'in [0, 0.2] s, and 0 unless action_mode is residual')
         if self.max_episode_ticks is not None and self.max_episode_ticks < 1:
             raise PolicyConfigError('EnvConfig.max_episode_ticks must be >= 1 or None')
         ahead = [int(k) for k in self.future_ticks]
@@ -320,7 +330,11 @@ class ImitationEnv:
         """Map actions (N, 69) to PD targets in rad (N, 69) for the next reference frame."""
         if self.config.action_mode == 'absolute':
             return self._abs_scale * action
-        return self.reference_hinges(self.frame + 1) + self.config.residual_scale * action
+        targets = self.reference_hinges(self.frame + 1) + self.config.residual_scale * action
+        if self.config.target_lead_s:
+            rows = self._table.rows(self.motion, self.frame + 1)
+            targets += self.config.target_lead_s * self._table.hinge_vel[rows]
+        return targets
 
     def step(self, action: np.ndarray, rng: np.random.Generator) -> StepOutput:
         """Run one tick for every environment (see the module docstring)."""

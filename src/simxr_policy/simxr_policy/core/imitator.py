@@ -90,7 +90,8 @@ class Imitator:
         action = action.numpy()[0].astype(np.float64)
         if self.env_config.action_mode == 'absolute':
             return self._abs_scale * action
-        return track.hinge_pos[nxt] + self.env_config.residual_scale * action
+        return track.hinge_pos[nxt] + self.env_config.target_lead_s * track.hinge_vel[nxt] + \
+            self.env_config.residual_scale * action
 
     def act_batch(self, sim: obs_lib.BodyFrame, ref: obs_lib.BodyFrame,
                   ref_hinges: np.ndarray) -> np.ndarray:
@@ -99,13 +100,15 @@ class Imitator:
 
         ``ref_hinges`` (N, 69): the hinge angles of that reference frame, which the residual
         action is added to (KinPoly-v gives a predicted pose instead of a motion's frame).
-        An imitator that also reads frames further ahead cannot: one frame is all there is.
+        An imitator that also reads frames further ahead, or leads its targets by the
+        reference's hinge velocities, cannot: one frame's pose is all there is.
         """
-        if self.env_config.future_ticks:
+        if self.env_config.future_ticks or self.env_config.target_lead_s:
             raise PolicyConfigError(
-                f'this imitator reads reference frames {self.env_config.future_ticks} ticks '
-                'ahead too; a predicted next frame alone cannot drive it (use an imitator '
-                'trained without future_ticks)')
+                'this imitator reads reference frames ahead or leads its PD targets '
+                f'(future_ticks {self.env_config.future_ticks}, target_lead_s '
+                f'{self.env_config.target_lead_s}); a predicted next pose alone cannot drive '
+                'it (use an imitator trained without them)')
         obs = obs_lib.observation(sim, ref, self._bodies)
         if not np.isfinite(obs).all():
             raise PolicyInputError('the humanoid state or the reference has NaN or Inf')

@@ -172,6 +172,55 @@ class _Window:
     distances: np.ndarray
 
 
+@dataclass(frozen=True)
+class Candidates:
+    """
+    One search's candidates, all started from the same state.
+
+    Fields:
+        noise: (ticks, K, 69) the noise each candidate added in the window (candidate 0's
+            is zero).
+        returns: (K,) tracking reward over the window and the look-ahead, fail costs
+            included; -inf for a candidate whose physics diverged.
+        observations: per window tick, (K, D) observations before the action.
+        actions: per window tick, (K, 69) actions played.
+        distances: (ticks, K) largest body distance after each window tick (m; inf after a
+            divergence).
+        ends: each candidate's physics snapshot at the end of the window.
+        spent: physics ticks spent.
+
+    """
+
+    noise: np.ndarray
+    returns: np.ndarray
+    observations: list[np.ndarray]
+    actions: list[np.ndarray]
+    distances: np.ndarray
+    ends: list[np.ndarray]
+    spent: int
+
+
+def draw_candidates(env: ImitationEnv, policy: Policy, motion: int, snapshot: np.ndarray,
+                    frame: int, ticks: int, last: int, noise_std: float,
+                    rng: np.random.Generator, config: TrackerConfig) -> Candidates:
+    """
+    Play every candidate from ``snapshot`` on ``frame``: a window of ``ticks``, then look ahead.
+
+    Candidate k plays the policy's actions plus Gaussian noise of ``noise_std`` (none for
+    k = 0) for the window, then the policy alone for ``lookahead_ticks`` (fewer near the
+    motion's last frame ``last``); ``env.returns`` then holds what :attr:`returns` holds.
+    """
+    obs = env.branch(snapshot, motion, frame)
+    noise = rng.normal(0.0, noise_std, (ticks, env.num_envs, smpl.NUM_DOF))
+    noise[:, 0] = 0.0
+    obs, seen, taken, dist = _play(env, policy, obs, ticks, noise, config)
+    ends = [env.physics.snapshot(i) for i in range(env.num_envs)]
+    ahead = min(config.lookahead_ticks, last - frame - ticks)
+    _play(env, policy, obs, ahead, None, config)
+    return Candidates(noise, env.returns.copy(), seen, taken, dist, ends,
+                      env.num_envs * (ticks + ahead))
+
+
 def _search(env: ImitationEnv, policy: Policy, motion: int, start: _Window, ticks: int,
             last: int, noise_std: float, rng: np.random.Generator, config: TrackerConfig
             ) -> tuple[_Window, np.ndarray, int]:
@@ -180,29 +229,27 @@ def _search(env: ImitationEnv, policy: Policy, motion: int, start: _Window, tick
 
     Return the kept candidate, its end snapshot and the ticks spent.
     """
-    obs = env.branch(start.snapshot, motion, start.frame)
-    noise = rng.normal(0.0, noise_std, (ticks, env.num_envs, smpl.NUM_DOF))
-    noise[:, 0] = 0.0
-    obs, seen, taken, dist = _play(env, policy, obs, ticks, noise, config)
-    ends = [env.physics.snapshot(i) for i in range(env.num_envs)]
-    ahead = min(config.lookahead_ticks, last - start.frame - ticks)
-    _play(env, policy, obs, ahead, None, config)
-    spent = env.num_envs * (ticks + ahead)
+    drawn = draw_candidates(env, policy, motion, start.snapshot, start.frame, ticks, last,
+                            noise_std, rng, config)
+    seen, taken, dist, ends, spent = (drawn.observations, drawn.actions, drawn.distances,
+                                      drawn.ends, drawn.spent)
     if config.selection == 'average':
         # MPPI: the candidates' noise weighted by exp(return / temperature), then played.
-        finite = np.isfinite(env.returns)
-        spread = float(env.returns[finite].std()) if finite.any() else 0.0
-        scaled = (env.returns - env.returns.max()) / (config.temperature * max(spread, 1e-9))
+        returns = drawn.returns
+        finite = np.isfinite(returns)
+        spread = float(returns[finite].std()) if finite.any() else 0.0
+        scaled = (returns - returns.max()) / (config.temperature * max(spread, 1e-9))
         weights = np.exp(np.where(finite, scaled, -np.inf)) if finite.any() else \
             np.eye(env.num_envs)[0]
         weights = weights / weights.sum()
-        mean = np.einsum('k,tkd->td', weights, noise)
+        mean = np.einsum('k,tkd->td', weights, drawn.noise)
         obs = env.branch(start.snapshot, motion, start.frame)
         obs, seen, taken, dist = _play(env, policy, obs, ticks,
-                                       np.broadcast_to(mean[:, None], noise.shape), config)
+                                       np.broadcast_to(mean[:, None], drawn.noise.shape),
+                                       config)
         ends, best, spent = [env.physics.snapshot(0)], 0, spent + env.num_envs * ticks
     else:
-        best = int(np.argmax(env.returns))
+        best = int(np.argmax(drawn.returns))
     kept = _Window(start.snapshot, start.frame, [o[best] for o in seen],
                    [a[best] for a in taken], dist[:, best])
     return kept, ends[best], spent

@@ -110,10 +110,10 @@ class TrainConfig:
         if self.algo not in ALGOS:
             raise PolicyConfigError(f'TrainConfig.algo = {self.algo!r}: use one of '
                                     f'{", ".join(ALGOS)}')
-        if self.algo == 'supertrack' and self.env.future_ticks:
-            raise PolicyConfigError('TrainConfig.env.future_ticks is not supported by '
-                                    'supertrack (its world model rolls out one reference frame '
-                                    'a tick); use algo ppo or drop future_ticks')
+        if self.algo == 'supertrack' and (self.env.future_ticks or self.env.target_lead_s):
+            raise PolicyConfigError('TrainConfig.env.future_ticks and target_lead_s are not '
+                                    'supported by supertrack (its world model rolls out one '
+                                    'reference pose a tick); use algo ppo or drop them')
         if self.device not in DEVICES:
             raise PolicyConfigError(f'TrainConfig.device = {self.device!r}: use one of '
                                     f'{", ".join(DEVICES)}')
