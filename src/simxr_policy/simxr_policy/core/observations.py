@@ -34,7 +34,7 @@ from types import ModuleType
 from typing import Any
 
 import numpy as np
-
+from simxr_policy.errors import PolicyInputError
 from simxr_sim.core.humanoid import smpl
 
 PROPRIO_SIZE = 1 + 3 * (smpl.NUM_BODIES - 1) + 6 * smpl.NUM_BODIES + 6 * smpl.NUM_BODIES
@@ -232,7 +232,7 @@ def observation(sim: BodyFrame, ref: BodyFrame | None,
     heading frame in one pass.
     """
     if ref is None and future:
-        raise ValueError('future goals need the next reference frame too')
+        raise PolicyInputError('future goals need the next reference frame too')
     c, s = _heading_cos_sin(sim.rot[:, 0])
     n, k, b = sim.pos.shape[0], _PROPRIO_VECTORS, _num_tracked(bodies)
     goal = 0 if ref is None else _GOAL_VECTORS * b
