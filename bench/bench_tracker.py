@@ -35,32 +35,43 @@ def _held_alone(policy, imitator, library, motions: list[int], ticks: int) -> di
     return held
 
 
-def main() -> None:
-    """Run the comparison and print the table."""
-    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+def add_motion_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments both tracker benches take: the proposal and the motions."""
     parser.add_argument('--motions', nargs='+', required=True)
     parser.add_argument('--checkpoint', default=None)
     parser.add_argument('--locomotion-only', action='store_true')
-    parser.add_argument('--max-motions', type=int, default=6)
     parser.add_argument('--seconds', type=float, default=4.0)
     parser.add_argument('--samples', type=int, default=32)
-    args = parser.parse_args()
 
+
+def load_proposal(args: argparse.Namespace):
+    """Return (imitator, its deterministic policy, the library, the motion indices)."""
     import torch
-    from simxr_policy.core.env import ImitationEnv
     from simxr_policy.core.evaluate import LOCOMOTION_SPEED_MPS, reference_speed
     from simxr_policy.core.imitator import Imitator
-    from simxr_policy.core.sampling_tracker import track, tracker_env_config, TrackerConfig
     from simxr_policy.core.shipped import shipped_checkpoint
     from simxr_policy.core.train_run import deterministic_policy
     from simxr_sim.core.reference import build_library
 
     torch.set_num_threads(1)
     imitator = Imitator.load(args.checkpoint or shipped_checkpoint())
-    policy = deterministic_policy(imitator.model)
     library = build_library(list(args.motions), 30.0)
     motions = [i for i, n in enumerate(library.names) if not args.locomotion_only or
                reference_speed(library[n]) >= LOCOMOTION_SPEED_MPS][:args.max_motions]
+    return imitator, deterministic_policy(imitator.model), library, motions
+
+
+def main() -> None:
+    """Run the comparison and print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    add_motion_arguments(parser)
+    parser.add_argument('--max-motions', type=int, default=6)
+    args = parser.parse_args()
+
+    from simxr_policy.core.env import ImitationEnv
+    from simxr_policy.core.sampling_tracker import track, tracker_env_config, TrackerConfig
+
+    imitator, policy, library, motions = load_proposal(args)
     ticks = int(round(args.seconds * 30.0))
     base = TrackerConfig(num_samples=args.samples, max_retries=3, max_ticks=ticks)
     variants = {'best': base, 'average': replace(base, selection='average')}

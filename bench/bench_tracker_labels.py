@@ -29,13 +29,14 @@ import argparse
 from dataclasses import replace
 import time
 
+from bench_tracker import add_motion_arguments, load_proposal
 import numpy as np
 
 WINDOW = 3
 
 
 def estimates(returns: np.ndarray, noise: np.ndarray) -> dict[str, np.ndarray]:
-    """The three estimates (69,) from one draw: returns (K,), first-tick noise (K, 69)."""
+    """Return what one draw favours (69,) by each rule, from its returns and first noise."""
     ok = np.isfinite(returns)
     r, n = returns[ok], noise[ok]
     z = (r - r.mean()) / (r.std() + 1e-9)
@@ -77,8 +78,8 @@ def summarize(records) -> dict[str, float]:
         e2 = np.array([estimates(b.returns, b.noise[0])[kind] for _, b in records])
         dot = (e1 * e2).sum(1)
         cos = dot / (np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1) + 1e-12)
-        out[f'{kind}_signal'] = float(dot.mean() / (0.5 * ((e1 ** 2).sum(1) +
-                                                          (e2 ** 2).sum(1)).mean()))
+        power = 0.5 * ((e1 ** 2).sum(1) + (e2 ** 2).sum(1))
+        out[f'{kind}_signal'] = float(dot.mean() / power.mean())
         out[f'{kind}_cos'] = float(np.median(cos))
     return out
 
@@ -86,30 +87,15 @@ def summarize(records) -> dict[str, float]:
 def main() -> None:
     """Measure every noise level on the same motions and print one row each."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--motions', nargs='+', required=True)
-    parser.add_argument('--checkpoint', default=None)
-    parser.add_argument('--locomotion-only', action='store_true')
+    add_motion_arguments(parser)
     parser.add_argument('--max-motions', type=int, default=4)
-    parser.add_argument('--seconds', type=float, default=4.0)
-    parser.add_argument('--samples', type=int, default=32)
     parser.add_argument('--noise', type=float, nargs='+', default=[0.3, 0.1, 0.03])
     args = parser.parse_args()
 
-    import torch
     from simxr_policy.core.env import ImitationEnv
-    from simxr_policy.core.evaluate import LOCOMOTION_SPEED_MPS, reference_speed
-    from simxr_policy.core.imitator import Imitator
     from simxr_policy.core.sampling_tracker import tracker_env_config, TrackerConfig
-    from simxr_policy.core.shipped import shipped_checkpoint
-    from simxr_policy.core.train_run import deterministic_policy
-    from simxr_sim.core.reference import build_library
 
-    torch.set_num_threads(1)
-    imitator = Imitator.load(args.checkpoint or shipped_checkpoint())
-    policy = deterministic_policy(imitator.model)
-    library = build_library(list(args.motions), 30.0)
-    motions = [i for i, n in enumerate(library.names) if not args.locomotion_only or
-               reference_speed(library[n]) >= LOCOMOTION_SPEED_MPS][:args.max_motions]
+    imitator, policy, library, motions = load_proposal(args)
     env_config = replace(tracker_env_config(imitator.env_config,
                                             TrackerConfig(num_samples=args.samples)),
                          num_workers=1)
