@@ -358,10 +358,16 @@ class BagPlayerNode(Node):
 
     # ---- shutdown ------------------------------------------------------------------------
     def wait_for_acked(self) -> None:
-        """Wait (bounded) until reliable subscribers acknowledged what was published."""
-        timeout = Duration(nanoseconds=int(self.config.wait_for_acked_timeout * 1e9))
+        """Wait until reliable subscribers acknowledged what was published, bounded in all."""
+        # One deadline for every topic: a quest2 bag has 12 reliable topics, and when its
+        # subscribers are being stopped none acknowledges: a timeout per topic can make the
+        # player outlast the launcher's grace periods (a CI run saw it killed so).
+        deadline = time.monotonic() + self.config.wait_for_acked_timeout
         for pub in self._pubs.values():
-            pub.wait_for_all_acked(timeout)
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                break
+            pub.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9)))
 
     def destroy_node(self) -> None:
         """Stop playback, close the bag, destroy the node."""
