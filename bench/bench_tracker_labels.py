@@ -45,7 +45,7 @@ def estimates(returns: np.ndarray, noise: np.ndarray) -> dict[str, np.ndarray]:
             'mppi': (w[:, None] * n).sum(0) / w.sum()}
 
 
-def collect(env, policy, library, motions, ticks, noise_std, samples, seed):
+def collect(env, policy, motions, ticks, noise_std, samples, seed):
     """Two draws at every window start of each motion's tracked path; return the records."""
     from simxr_policy.core.sampling_tracker import draw_candidates, TrackerConfig
 
@@ -105,7 +105,7 @@ def main() -> None:
     with ImitationEnv(env_config, library, auto_reset=False) as env:
         for i, noise_std in enumerate(args.noise):
             t0 = time.perf_counter()
-            row = summarize(collect(env, policy, library, motions, ticks, noise_std,
+            row = summarize(collect(env, policy, motions, ticks, noise_std,
                                     args.samples, seed=i))
             print(f'noise {noise_std:5.3f}: {row["states"]:4d} states, '
                   f'{row["diverged"]:.2f} candidates diverged a search, own action best in '

@@ -125,6 +125,25 @@ def absolute_action_scale() -> np.ndarray:
     return np.repeat(per_joint, smpl.HINGES_PER_BODY)
 
 
+_ABSOLUTE_SCALE = absolute_action_scale()
+
+
+def pd_targets(config: EnvConfig, action: np.ndarray, ref_hinges: np.ndarray,
+               ref_hinge_vel: np.ndarray | None = None) -> np.ndarray:
+    """
+    Return the PD targets (N, 69) in rad of actions (N, 69) for the frame they track.
+
+    ``ref_hinges`` and ``ref_hinge_vel`` (N, 69) are that frame's hinge angles and velocities
+    (the velocities only matter with ``config.target_lead_s``).
+    """
+    if config.action_mode == 'absolute':
+        return _ABSOLUTE_SCALE * action
+    targets = ref_hinges + config.residual_scale * action
+    if config.target_lead_s:
+        targets = targets + config.target_lead_s * ref_hinge_vel
+    return targets
+
+
 class _TrackArrays:
     """A reference track and its length (its per-frame arrays live in ``_FrameTable``)."""
 
@@ -232,7 +251,6 @@ class ImitationEnv:
         self.frame = np.zeros(n, dtype=np.int64)
         self.ticks = np.zeros(n, dtype=np.int64)
         self.returns = np.zeros(n)  # summed reward of each running episode
-        self._abs_scale = absolute_action_scale()
         self._bodies = config.tracked_indices
         #: termination distance (m) of the next ticks: a trainer's curriculum may change it
         self.max_distance = config.max_distance
@@ -328,13 +346,9 @@ class ImitationEnv:
     # --- ticks ----------------------------------------------------------------------------
     def targets(self, action: np.ndarray) -> np.ndarray:
         """Map actions (N, 69) to PD targets in rad (N, 69) for the next reference frame."""
-        if self.config.action_mode == 'absolute':
-            return self._abs_scale * action
-        targets = self.reference_hinges(self.frame + 1) + self.config.residual_scale * action
-        if self.config.target_lead_s:
-            rows = self._table.rows(self.motion, self.frame + 1)
-            targets += self.config.target_lead_s * self._table.hinge_vel[rows]
-        return targets
+        rows = self._table.rows(self.motion, self.frame + 1)
+        return pd_targets(self.config, action, self._table.hinge[rows],
+                          self._table.hinge_vel[rows])
 
     def step(self, action: np.ndarray, rng: np.random.Generator) -> StepOutput:
         """Run one tick for every environment (see the module docstring)."""

@@ -17,7 +17,7 @@ from typing import Callable, Collection, Optional
 import numpy as np
 from simxr_policy.core import checkpoint as ckpt, observations as obs_lib
 from simxr_policy.core.config_io import from_dict
-from simxr_policy.core.env import absolute_action_scale, body_frame, EnvConfig, ImitationEnv
+from simxr_policy.core.env import body_frame, EnvConfig, ImitationEnv, pd_targets
 from simxr_policy.core.evaluate import EvalResult, evaluate
 from simxr_policy.core.networks import ActorCritic, NetworkConfig
 from simxr_policy.errors import CheckpointError, PolicyConfigError, PolicyInputError
@@ -49,7 +49,6 @@ class Imitator:
         self.env_config = env_config
         self.meta = meta
         self._bodies = env_config.tracked_indices
-        self._abs_scale = absolute_action_scale()
 
     @classmethod
     def load(cls, path: str | Path, humanoid: HumanoidConfig | None = None) -> 'Imitator':
@@ -88,10 +87,7 @@ class Imitator:
             raise PolicyInputError('the humanoid state has NaN or Inf entries')
         action = self.model.act_deterministic(torch.as_tensor(obs, dtype=torch.float32))
         action = action.numpy()[0].astype(np.float64)
-        if self.env_config.action_mode == 'absolute':
-            return self._abs_scale * action
-        return track.hinge_pos[nxt] + self.env_config.target_lead_s * track.hinge_vel[nxt] + \
-            self.env_config.residual_scale * action
+        return pd_targets(self.env_config, action, track.hinge_pos[nxt], track.hinge_vel[nxt])
 
     def act_batch(self, sim: obs_lib.BodyFrame, ref: obs_lib.BodyFrame,
                   ref_hinges: np.ndarray) -> np.ndarray:
@@ -113,10 +109,7 @@ class Imitator:
         if not np.isfinite(obs).all():
             raise PolicyInputError('the humanoid state or the reference has NaN or Inf')
         action = self.model.act_deterministic(torch.as_tensor(obs, dtype=torch.float32))
-        action = action.numpy().astype(np.float64)
-        if self.env_config.action_mode == 'absolute':
-            return self._abs_scale * action
-        return ref_hinges + self.env_config.residual_scale * action
+        return pd_targets(self.env_config, action.numpy().astype(np.float64), ref_hinges)
 
 
 def _track_frame(track: ReferenceTrack, frame: int) -> obs_lib.BodyFrame:
