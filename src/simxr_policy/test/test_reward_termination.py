@@ -38,6 +38,29 @@ def test_terms_decrease_with_error_and_power_is_clipped():
     assert p[0] == -rw.RewardConfig().power_clip
 
 
+def test_root_term_is_off_by_default_and_broad_when_on():
+    rng = np.random.default_rng(3)
+    f = _frame(rng, 1)
+    zeros = np.zeros((1, 69))
+    assert rw.reward_terms(f, f, zeros, zeros)['root'][0] == 0.0
+    config = rw.RewardConfig(w_root=0.2)
+    # only the pelvis counts: moving a hand leaves the term at its weight
+    hand = f.pos.copy()
+    hand[:, 22] += 1.0
+    moved_hand = BodyFrame(hand, f.rot, f.lin_vel, f.ang_vel)
+    assert rw.reward_terms(f, moved_hand, zeros, zeros, config)['root'][0] == 0.2
+    lag = []
+    for d in (0.0, 0.3, 0.5):
+        pelvis = f.pos.copy()
+        pelvis[:, 0, 0] -= d
+        behind = BodyFrame(pelvis, f.rot, f.lin_vel, f.ang_vel)
+        terms = rw.reward_terms(f, behind, zeros, zeros, config)
+        lag.append(terms['root'][0])
+    assert lag[0] == 0.2
+    np.testing.assert_allclose(lag[1], 0.2 * np.exp(-10 * 0.3 ** 2))
+    assert lag[1] - lag[2] > 0.04  # still a slope between 0.3 and 0.5 m behind
+
+
 def test_rotation_angle():
     a = axis_angle_to_mat(np.array([[0.0, 0.0, 0.3]]))
     np.testing.assert_allclose(rw.rotation_angle(a, np.eye(3)[None]), [0.3])

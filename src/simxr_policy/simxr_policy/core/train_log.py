@@ -78,7 +78,8 @@ def plot_learning_curve(out_dir: str | Path) -> Path:
     ticks = np.array([r['ticks'] for r in rows]) / 1e6
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
     for k in ('total', *TERMS):
-        axes[0].plot(ticks, [r[f'reward/{k}'] for r in rows], label=k, lw=1)
+        # .get: runs logged before a term existed
+        axes[0].plot(ticks, [r.get(f'reward/{k}', np.nan) for r in rows], label=k, lw=1)
     axes[0].set(xlabel='env ticks (M)', ylabel='reward per tick', title='reward terms')
     axes[0].legend(fontsize=7)
     axes[1].plot(ticks, [r['episode/length'] for r in rows], lw=1)
