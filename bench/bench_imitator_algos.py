@@ -19,7 +19,11 @@ ones are ``--val`` (default its val split). Neither is shipped: import them firs
 
 Usage: python bench/bench_imitator_algos.py [--minutes 25] [--train-clips 128]
            [--init runs/imitator_bandai_flat/actor.safetensors] [--out out/bench/algos]
-           [--variant LABEL=ALGO[,KEY=VALUE...] ...]
+           [--variant LABEL=ALGO[,KEY=VALUE...] ...] [--earlier LABEL=EVALS.jsonl ...]
+
+``--earlier`` adds the evaluations of a run of another session (``runs/*/..._evals.jsonl``)
+to the report: same motions, seed and warm start, so comparable at equal ticks (the third
+panel), not at equal wall time.
 """
 
 import argparse
@@ -59,6 +63,15 @@ def parse_variant(text: str) -> tuple[str, str, list[str]]:
         raise ValueError(f'--variant {text!r}: expected LABEL=ALGO[,KEY=VALUE...] with ALGO '
                          f'one of {", ".join(ALGOS)}')
     return label, algo, overrides
+
+
+def parse_earlier(text: str) -> tuple[str, Path]:
+    """Return (label, path) of ``LABEL=EVALS.jsonl``; ValueError if bad or missing."""
+    label, _, path = text.partition('=')
+    if not label or not Path(path).is_file():
+        raise ValueError(f'--earlier {text!r}: expected LABEL=PATH of an evals.jsonl file '
+                         'that exists')
+    return label, Path(path)
 
 
 def command(label: str, algo: str, overrides: list[str], args: argparse.Namespace,
@@ -132,11 +145,14 @@ def main() -> int:
     p.add_argument('--variant', action='append', default=None,
                    help='LABEL=ALGO[,KEY=VALUE...] (repeat; default: ppo and supertrack)')
     p.add_argument('--report-only', action='store_true', help='re-print and re-plot')
+    p.add_argument('--earlier', action='append', default=[], metavar='LABEL=EVALS.jsonl',
+                   help="also report an earlier run's evaluations (compare at equal ticks)")
     p.add_argument('--drift', action='store_true',
                    help='also measure the SuperTrack world model against the simulator')
     args = p.parse_args()
     try:
         variants = [parse_variant(v) for v in args.variant or DEFAULT_VARIANTS]
+        earlier = dict(parse_earlier(e) for e in args.earlier)
     except ValueError as exc:
         print(f'bench_imitator_algos: {exc}', file=sys.stderr)
         return 2
@@ -152,7 +168,7 @@ def main() -> int:
         codes = run_together({label: command(label, algo, sets, args, train_list)
                               for label, algo, sets in variants}, args.out)
         print(f'the runs ended after {(time.time() - t0) / 60:.1f} min: exit codes {codes}')
-    compare({label: args.out / label for label, _, _ in variants}, 'ticks',
+    compare({**earlier, **{label: args.out / label for label, _, _ in variants}}, 'ticks',
             args.out / 'algos.png')
     if args.drift:
         for label, algo, _ in variants:

@@ -102,12 +102,19 @@ def _percent(fraction: float | None) -> str:
 
 
 def compare(runs: dict[str, Path], count_key: str, plot: Path) -> None:
-    """Print each run's evaluations against wall time and plot success and E_g-mpjpe."""
-    fig, (ax_s, ax_e) = plt.subplots(1, 2, figsize=(12, 4.5))
+    """
+    Print each run's evaluations and plot them.
+
+    Success and E_g-mpjpe against wall time, the held-out time up against ``count_key``
+    (ticks or samples). ``runs`` maps a label to a run folder (its ``evals.jsonl``) or
+    to an evaluations file itself (a run of an earlier session: comparable at equal
+    counts, not equal wall time).
+    """
+    fig, (ax_s, ax_e, ax_u) = plt.subplots(1, 3, figsize=(16, 4.5))
     print(f'{"run":>12} {"wall min":>8} {count_key:>10} {"train succ":>10} {"val succ":>8} '
           f'{"val g-mpjpe":>11} {"val up %":>8}')
-    for (name, run_dir), color in zip(runs.items(), COLORS):
-        evals = read_jsonl(run_dir / 'evals.jsonl')
+    for (name, source), color in zip(runs.items(), COLORS):
+        evals = read_jsonl(source if source.suffix == '.jsonl' else source / 'evals.jsonl')
         for e in evals:
             v = e.get('val', {})
             print(f'{name:>12} {e["wall_s"] / 60:8.1f} {e.get(count_key, 0):10,} '
@@ -119,15 +126,20 @@ def compare(runs: dict[str, Path], count_key: str, plot: Path) -> None:
         minutes = [e['wall_s'] / 60 for e in evals]
         ax_s.plot(minutes, [e['success_rate'] for e in evals], 'o--', color=color,
                   label=f'{name}, train')
-        val = [(m, e['val']) for m, e in zip(minutes, evals) if 'val' in e]
+        val = [(m, e.get(count_key, 0), e['val'])
+               for m, e in zip(minutes, evals) if 'val' in e]
         if val:
-            ax_s.plot([m for m, _ in val], [v['success_rate'] for _, v in val], 'o-',
+            ax_s.plot([m for m, _, _ in val], [v['success_rate'] for _, _, v in val], 'o-',
                       color=color, label=f'{name}, val')
-            ax_e.plot([m for m, _ in val], [v['g_mpjpe_mm'] for _, v in val], 's-',
+            ax_e.plot([m for m, _, _ in val], [v['g_mpjpe_mm'] for _, _, v in val], 's-',
                       color=color, label=f'{name}, val')
+            up = [(c, v['time_up_fraction']) for _, c, v in val if 'time_up_fraction' in v]
+            ax_u.plot([c for c, _ in up], [100 * f for _, f in up], 'd-', color=color,
+                      label=f'{name}, val')
     ax_s.set(xlabel='wall time (min)', ylabel='success (0.5 m)', title='success, equal wall time')
     ax_e.set(xlabel='wall time (min)', ylabel='E_g-mpjpe (mm)', title='val E_g-mpjpe')
-    for ax in (ax_s, ax_e):
+    ax_u.set(xlabel=count_key, ylabel='time up (%)', title=f'val time up, equal {count_key}')
+    for ax in (ax_s, ax_e, ax_u):
         ax.grid(alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=8)
