@@ -3,8 +3,10 @@
 import numpy as np
 import pytest
 from simxr_policy.core.networks import ActorCritic, NetworkConfig, RunningNorm
-from simxr_policy.core.ppo import (adapt_learning_rate, compute_gae, learning_rate, ppo_update,
-                                   PPOConfig, RolloutBuffer, smoothness_loss)
+from simxr_policy.core import checkpoint as ckpt
+from simxr_policy.core.ppo import (adapt_learning_rate, compute_gae, explained_variance,
+                                   learning_rate, param_groups, ppo_update, PPOConfig,
+                                   RolloutBuffer, set_learning_rates, smoothness_loss)
 from simxr_policy.errors import PolicyConfigError
 import torch
 
@@ -182,3 +184,42 @@ def test_update_with_the_smoothness_loss_reports_it():
     off = ppo_update(model, opt, buf.flat(adv, ret), PPOConfig(rollout_steps=3, epochs=1,
                                                                minibatches=1))
     assert off['smooth_loss'] == 0.0
+
+
+def test_critic_rate_is_its_own_and_old_optimizer_states_still_load():
+    torch.manual_seed(0)
+    model = ActorCritic(3, 2, NetworkConfig(actor_hidden=(16,), critic_hidden=(16,)))
+    n, cfg = 32, PPOConfig(rollout_steps=2, epochs=1, minibatches=1)
+    buf, adv, ret = _filled_rollout(model, 2, n, done=1.0)
+    # a state saved from one group (checkpoints before critic_lr) loads into the groups
+    single = torch.optim.Adam(model.parameters(), lr=1e-3)
+    ppo_update(model, single, buf.flat(adv, ret), cfg)
+    grouped = torch.optim.Adam(param_groups(model), lr=1e-3)
+    ckpt.load_optimizer_tensors(grouped, ckpt.optimizer_tensors(single))
+    for q in model.parameters():
+        assert torch.equal(grouped.state[q]['exp_avg'], single.state[q]['exp_avg'])
+    set_learning_rates(grouped, 1e-5, None)
+    assert [g['lr'] for g in grouped.param_groups] == [1e-5, 1e-5, 1e-5]
+    set_learning_rates(grouped, 1e-5, 3e-4)
+    assert {g['name']: g['lr'] for g in grouped.param_groups} == {
+        'actor': 1e-5, 'critic': 3e-4, 'log_std': 1e-5}
+    # the critic learns returns it can fit (3 x the observation's sum) faster at its own rate
+    ret = 3.0 * buf.obs.sum(-1)
+    value_loss = {}
+    for critic_lr in (None, 3e-2):
+        torch.manual_seed(1)
+        m = ActorCritic(3, 2, NetworkConfig(actor_hidden=(16,), critic_hidden=(16,)))
+        opt = torch.optim.Adam(param_groups(m), lr=1e-3)
+        set_learning_rates(opt, 1e-3, critic_lr)
+        for _ in range(20):
+            value_loss[critic_lr] = ppo_update(m, opt, buf.flat(adv, ret), cfg)['value_loss']
+    assert value_loss[3e-2] < 0.5 * value_loss[None]
+    with pytest.raises(PolicyConfigError, match='critic_lr'):
+        PPOConfig(critic_lr=0.0)
+
+
+def test_explained_variance():
+    ret = torch.tensor([1.0, 2.0, 3.0, 4.0])
+    assert explained_variance(ret, ret) == 1.0
+    assert explained_variance(torch.full((4,), 2.5), ret) == pytest.approx(0.0)
+    assert np.isnan(explained_variance(ret, torch.ones(4)))

@@ -33,6 +33,12 @@ class PPOConfig:
             [``lr_final``, 10 ``lr``]) or 'linear' (from ``lr`` to ``lr_final`` over
             ``total_iterations``).
         lr, lr_final: Adam learning rate (initial) and its floor / final value.
+        critic_lr: the critic's Adam rate, fixed; None: the actor's (adapted with it, as in
+            rl_games / PHC). The adaptive schedule follows the policy's KL, which says
+            nothing about how fast a value function may learn: at PHC's ~1e-5 the fresh
+            critic of a warm start was still fitting its returns a million ticks later
+            (value loss 7.3 -> 1.2 over 320 iterations), and its errors are the advantages'
+            noise.
         target_kl: the adaptive schedule's KL target per update.
         gamma, gae_lambda: discount and GAE lambda.
         clip: policy ratio clip.
@@ -59,6 +65,7 @@ class PPOConfig:
     minibatches: int = 4
     lr: float = 1e-4
     lr_final: float = 1e-6
+    critic_lr: float | None = None
     gamma: float = 0.97
     gae_lambda: float = 0.95
     clip: float = 0.2
@@ -82,6 +89,10 @@ class PPOConfig:
                 self.target_kl > 0.0):
             raise PolicyConfigError('PPOConfig.lr, clip and target_kl must be > 0, lr_final '
                                     '>= 0')
+        if self.critic_lr is not None and not (math.isfinite(self.critic_lr) and
+                                               self.critic_lr > 0.0):
+            raise PolicyConfigError(f'PPOConfig.critic_lr = {self.critic_lr} must be > 0 '
+                                    '(or null: the actor\'s rate)')
         for name in ('smooth_coef', 'bc_coef'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
@@ -104,6 +115,37 @@ def adapt_learning_rate(config: PPOConfig, lr: float, approx_kl: float) -> float
     if approx_kl < 0.5 * config.target_kl:
         return min(lr * 1.5, 10.0 * config.lr)
     return lr
+
+
+def param_groups(model: ActorCritic) -> list[dict]:
+    """
+    The actor-critic's parameters as Adam groups: 'log_std', 'actor', 'critic'.
+
+    The groups keep the order of ``model.parameters()``, so an optimizer's state saved with
+    one group (checkpoints before ``critic_lr``) loads into them unchanged.
+    """
+    groups = [{'name': 'log_std', 'params': [model.log_std]}]
+    groups += [{'name': name, 'params': list(part.parameters())}
+               for name, part in (('actor', model.actor), ('critic', model.critic))]
+    flat = [q for g in groups for q in g['params']]
+    if [id(q) for q in flat] != [id(q) for q in model.parameters()]:
+        raise PolicyConfigError('ActorCritic parameters are not log_std, actor, critic in '
+                                'order; update ppo.param_groups')
+    return groups
+
+
+def set_learning_rates(optimizer: torch.optim.Optimizer, lr: float,
+                       critic_lr: float | None) -> None:
+    """Set every group's rate to ``lr``, the critic's to ``critic_lr`` when given."""
+    for group in optimizer.param_groups:
+        group['lr'] = critic_lr if critic_lr is not None and \
+            group.get('name') == 'critic' else lr
+
+
+def explained_variance(values: torch.Tensor, returns: torch.Tensor) -> float:
+    """``1 - Var(returns - values) / Var(returns)``: 1 a perfect critic, 0 a constant one."""
+    var = float(returns.var())
+    return float('nan') if var == 0.0 else 1.0 - float((returns - values).var()) / var
 
 
 def compute_gae(rewards: torch.Tensor, values: torch.Tensor, dones: torch.Tensor,

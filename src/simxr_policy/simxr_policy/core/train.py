@@ -26,8 +26,9 @@ from typing import Callable
 import numpy as np
 from simxr_policy.core.config_io import to_dict
 from simxr_policy.core.env import ImitationEnv
-from simxr_policy.core.ppo import (adapt_learning_rate, compute_gae, learning_rate, ppo_update,
-                                   RolloutBuffer)
+from simxr_policy.core.ppo import (adapt_learning_rate, compute_gae, explained_variance,
+                                   learning_rate, ppo_update, RolloutBuffer,
+                                   set_learning_rates)
 from simxr_policy.core.ppo_rollout import collect_rollout, RolloutStats
 from simxr_policy.core.train_config import termination_distance, TrainConfig, TrainResult
 from simxr_policy.core.train_log import progress_line, ScalarLog
@@ -53,6 +54,7 @@ def _update(run: Run, buffer: RolloutBuffer, last_obs: np.ndarray, iteration: in
     train_actor = not config.init_from or iteration >= config.critic_warmup_iterations
     batch = buffer.flat(adv, ret, with_next=config.ppo.smooth_coef > 0)
     stats = ppo_update(model, run.optimizer, batch, config.ppo, train_actor, run.demos)
+    stats['explained_variance'] = explained_variance(buffer.values, ret)
     if config.ppo.lr_schedule == 'adaptive' and train_actor:
         run.lr = adapt_learning_rate(config.ppo, run.lr, stats['approx_kl'])
     return stats, time.perf_counter() - t_update
@@ -104,8 +106,7 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
         for iteration in range(run.start_iteration, config.total_iterations):
             if config.ppo.lr_schedule == 'linear':
                 run.lr = learning_rate(config.ppo, iteration, config.total_iterations)
-            for group in run.optimizer.param_groups:
-                group['lr'] = run.lr
+            set_learning_rates(run.optimizer, run.lr, config.ppo.critic_lr)
             env.max_distance = termination_distance(config, iteration)
 
             # One torch thread while the physics runs: batch-64 inference gains nothing

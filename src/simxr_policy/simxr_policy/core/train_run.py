@@ -24,7 +24,7 @@ from simxr_policy.core.demos import Demos, read_demos
 from simxr_policy.core.env import EnvConfig, ImitationEnv
 from simxr_policy.core.evaluate import EvalResult, evaluate
 from simxr_policy.core.networks import ActorCritic
-from simxr_policy.core.ppo import pretrain_on_demos
+from simxr_policy.core.ppo import param_groups, pretrain_on_demos
 from simxr_policy.core.sampler import HardNegativeSampler
 from simxr_policy.core.train_config import (eval_env_config, FINAL, LAST, resolve_device,
                                             TrainConfig, TrainResult)
@@ -147,7 +147,7 @@ def set_up(config: TrainConfig, out: Path, library: MotionLibrary, resume: bool,
     sampler = HardNegativeSampler(library.names, config.sampler)
     model = ActorCritic(config.env.obs_size, smpl.NUM_DOF, config.network).to(
         resolve_device(config.device))
-    optimizer = torch.optim.Adam(model.parameters(), lr=config.ppo.lr, eps=1e-5)
+    optimizer = torch.optim.Adam(param_groups(model), lr=config.ppo.lr, eps=1e-5)
     run = Run(config, out, model, optimizer, rng, sampler, fingerprints, lr=config.ppo.lr)
     if resume and (out / LAST).is_file():
         resume_run(run, out / LAST)
