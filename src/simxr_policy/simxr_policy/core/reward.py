@@ -12,8 +12,9 @@ and the reference frame of that tick (PHC's defaults below; figures in
 The root term is DeepMimic's centre-of-mass term (Peng et al. 2018, ``k`` = 10) on the
 pelvis, off by default as in PHC. Why it exists: PHC's position kernel (``k_pos`` = 100) is
 flat past ~0.15 m of mean body error (``exp(-100 0.2^2)`` = 0.02) and its velocity kernel is
-flat everywhere (a 1 m/s error costs 10%), so an avatar that has fallen 0.2 m behind a walk
-earns almost the same reward for catching up as for lagging further, until it is terminated.
+flat everywhere (a 1 m/s error costs 10%), so an avatar that has drifted 0.2 m off a walk
+earns almost the same reward for coming back as for drifting further, until it is
+terminated.
 ``exp(-10 d^2)`` still has a slope at 0.5 m.
 """
 
