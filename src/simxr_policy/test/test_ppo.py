@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from simxr_policy.core.networks import ActorCritic, NetworkConfig, RunningNorm
 from simxr_policy.core import checkpoint as ckpt
+from simxr_policy.core.networks import ActorCritic, NetworkConfig, RunningNorm
 from simxr_policy.core.ppo import (adapt_learning_rate, compute_gae, explained_variance,
                                    learning_rate, param_groups, ppo_update, PPOConfig,
                                    RolloutBuffer, set_learning_rates, smoothness_loss)

@@ -92,7 +92,7 @@ class PPOConfig:
         if self.critic_lr is not None and not (math.isfinite(self.critic_lr) and
                                                self.critic_lr > 0.0):
             raise PolicyConfigError(f'PPOConfig.critic_lr = {self.critic_lr} must be > 0 '
-                                    '(or null: the actor\'s rate)')
+                                    "(or null: the actor's rate)")
         for name in ('smooth_coef', 'bc_coef'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
@@ -119,7 +119,7 @@ def adapt_learning_rate(config: PPOConfig, lr: float, approx_kl: float) -> float
 
 def param_groups(model: ActorCritic) -> list[dict]:
     """
-    The actor-critic's parameters as Adam groups: 'log_std', 'actor', 'critic'.
+    Return the actor-critic's parameters as Adam groups: 'log_std', 'actor', 'critic'.
 
     The groups keep the order of ``model.parameters()``, so an optimizer's state saved with
     one group (checkpoints before ``critic_lr``) loads into them unchanged.
