@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 from simxr_data.core.dataset import load_source_motion
-from simxr_sensors.core.rig import find_rig
+from simxr_sensors.core.rig_file import find_rig
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.motion.rotations import quat_to_mat as quat_to_matrix
 from simxr_sim.core.reference import ReferenceTrack

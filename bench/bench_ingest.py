@@ -30,7 +30,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Image
 from simxr_msgs.msg import HeadsetObservation
 from simxr_sensors.core.preprocess import rig_preprocessors
-from simxr_sensors.core.rig import find_rig
+from simxr_sensors.core.rig_file import find_rig
 from simxr_sensors.core.sync import Synchronizer
 from simxr_sensors.core.validate import image_to_mono, StampOrder
 

@@ -101,7 +101,7 @@ def random_student(network: str, path: Path) -> Path:
     """Write a quest2 student checkpoint of ``network`` with random weights."""
     from simxr_policy.core.student.checkpoint import save_student
     from simxr_policy.core.student.networks import StudentNet, StudentNetConfig
-    from simxr_sensors.core.rig import find_rig
+    from simxr_sensors.core.rig_file import find_rig
     from simxr_sim.core.humanoid.model import HumanoidConfig
     import torch
     torch.manual_seed(0)

@@ -18,7 +18,7 @@ import time
 
 from simxr_data.core.egocentric import EgocentricRenderer, RenderConfig
 from simxr_data.core.randomization import RandomizationConfig, sample
-from simxr_sensors.core.rig import find_rig
+from simxr_sensors.core.rig_file import find_rig
 from simxr_sim.core.reference import load_motion, ReferenceTrack
 
 

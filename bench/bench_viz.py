@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 from simxr_ros.stamps import stamp_msg
-from simxr_sensors.core.rig import find_rig
+from simxr_sensors.core.rig_file import find_rig
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.reference import build_library
 from simxr_sim.nodes.convert import body_arrays, reference_pose_msg

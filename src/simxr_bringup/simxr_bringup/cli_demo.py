@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     """Render (cached), evaluate and report; 0, 2 on a user error, 1 if the graph failed."""
     from simxr_policy.core.student.bag_eval import evaluate_bags, INPUTS, resolve_policy
     from simxr_policy.core.student.data import read_bag
-    from simxr_sensors.core.rig import find_rig
+    from simxr_sensors.core.rig_file import find_rig
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     policy = args.policy or args.rig

@@ -150,7 +150,7 @@ def _tracks(specs: Sequence[str], fps: float) -> list[tuple[str, Any]]:
 def _cmd_preview(args: argparse.Namespace) -> int:
     from simxr_data.core import preview
     from simxr_data.core.egocentric import RenderConfig
-    from simxr_sensors.core.rig import find_rig
+    from simxr_sensors.core.rig_file import find_rig
     from simxr_sim.core.render import check_video_path
     try:
         if args.video:
@@ -245,7 +245,7 @@ def verify_dataset(dataset: Path,
     from rosbags.highlevel import AnyReader
     from simxr_data.core.dataset import read_manifest
     from simxr_data.core.egocentric import camera_models, RenderConfig
-    from simxr_sensors.core.rig import rig_from_dict
+    from simxr_sensors.core.rig_file import rig_from_dict
     manifest = read_manifest(dataset)
     if manifest is None:
         return [f'{dataset} has no manifest.json']
@@ -307,7 +307,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
 
 
 def _cmd_rigs(args: argparse.Namespace) -> int:
-    from simxr_sensors.core.rig import available_rigs, find_rig, rig_dirs
+    from simxr_sensors.core.rig_file import available_rigs, find_rig, rig_dirs
     for name in available_rigs():
         rig = find_rig(name)
         cams = ', '.join(f'{c.name} {c.width}x{c.height}' for c in rig.cameras)

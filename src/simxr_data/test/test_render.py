@@ -11,7 +11,7 @@ from simxr_data.core import fisheye, scene
 from simxr_data.core.egocentric import EgocentricRenderer, RenderConfig
 from simxr_data.core.randomization import RandomizationConfig, sample
 from simxr_data.errors import RenderConfigError
-from simxr_sensors.core.rig import find_rig, rig_from_dict
+from simxr_sensors.core.rig_file import find_rig, rig_from_dict
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.motion.rotations import mat_to_quat as matrix_to_quat_wxyz
 from simxr_sim.core.motion.rotations import quat_to_mat as quat_to_matrix

@@ -106,7 +106,7 @@ def test_export_of_a_student_checkpoint_writes_a_float16_student(tmp_path, capsy
     from simxr_policy.core.student.checkpoint import save_student
     from simxr_policy.core.student.networks import StudentNet, StudentNetConfig
     from simxr_policy.core.student.policy import load_student
-    from simxr_sensors.core.rig import find_rig
+    from simxr_sensors.core.rig_file import find_rig
     from simxr_sim.core.humanoid.model import HumanoidConfig
     torch.manual_seed(0)
     net = StudentNet(StudentNetConfig(name='headset_only', num_views=0, hidden=(16,)))

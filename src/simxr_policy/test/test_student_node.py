@@ -15,7 +15,7 @@ from simxr_policy.core.student.checkpoint import save_student
 from simxr_policy.core.student.networks import StudentNet, StudentNetConfig
 from simxr_policy.nodes.student_node import StudentNode
 from simxr_ros.qos import observation_qos, STATE_QOS
-from simxr_sensors.core.rig import find_rig
+from simxr_sensors.core.rig_file import find_rig
 from simxr_sim.core.humanoid.model import HumanoidConfig
 from simxr_sim.core.reference import build_library
 from simxr_sim.nodes.sim_node import SimNode

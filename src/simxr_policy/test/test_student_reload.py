@@ -12,7 +12,7 @@ from simxr_policy.core.student.networks import StudentNet, StudentNetConfig
 from simxr_policy.nodes.rollout_convert import announcement_msg
 from simxr_policy.nodes.student_node import StudentNode
 from simxr_ros.qos import CHECKPOINT_QOS, observation_qos, STATE_QOS
-from simxr_sensors.core.rig import find_rig
+from simxr_sensors.core.rig_file import find_rig
 from simxr_sim.core.humanoid.model import HumanoidConfig
 from simxr_sim.core.reference import build_library
 from simxr_sim.nodes.sim_node import SimNode

@@ -9,7 +9,7 @@ from simxr_sensors.core.calibration import CalibrationConfig
 from simxr_sensors.core.calibration_session import CalibrationSession
 from simxr_sensors.core.ingest import problem_message, ProblemTracker
 from simxr_sensors.core.latency import LatencyStats
-from simxr_sensors.core.rig import find_rig
+from simxr_sensors.core.rig_file import find_rig
 from simxr_sensors.core.twist import TwistEstimator
 from simxr_sensors.errors import CalibrationError
 

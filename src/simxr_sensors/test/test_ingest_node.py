@@ -32,7 +32,7 @@ from simxr_msgs.srv import Calibrate
 from simxr_sensors.core.bag import BagSource, count_messages
 from simxr_sensors.core.calibration import avatar_headset_height, load_calibration
 from simxr_sensors.core.preprocess import rig_preprocessors
-from simxr_sensors.core.rig import find_rig, load_rig
+from simxr_sensors.core.rig_file import find_rig, load_rig
 from simxr_sensors.nodes.bag_player import BagPlayerNode
 from simxr_sensors.nodes.headset_ingest import HeadsetIngestNode
 from std_msgs.msg import Empty, Header

@@ -7,7 +7,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Image
 from simxr_ros.stamps import stamp_msg
-from simxr_sensors.core.rig import find_rig
+from simxr_sensors.core.rig_file import find_rig
 from simxr_sensors.nodes.headset_ingest import HeadsetIngestNode
 
 pytestmark = pytest.mark.graph

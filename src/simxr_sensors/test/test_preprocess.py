@@ -5,7 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from simxr_sensors.core.preprocess import (PreprocessConfig, Preprocessor, rig_preprocessors)
-from simxr_sensors.core.rig import find_rig
+from simxr_sensors.core.rig_file import find_rig
 from simxr_sensors.errors import SensorsError
 
 

@@ -7,8 +7,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from simxr_sensors.core.rig import (available_rigs, find_rig, load_rig, project_points,
-                                    rig_from_dict, unproject_pixels)
+from simxr_sensors.core.lens import project_points, unproject_pixels
+from simxr_sensors.core.rig_file import available_rigs, find_rig, load_rig, rig_from_dict
 from simxr_sensors.errors import RigError
 import yaml
 

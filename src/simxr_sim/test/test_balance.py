@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from simxr_sim.core.humanoid import smpl
-from simxr_sim.core.motion import retarget
+from simxr_sim.core.motion import retarget, retarget_solve
 from simxr_sim.core.motion.balance import balance_stats
 from simxr_sim.core.motion.motion import ground_align, Motion
 from simxr_sim.core.motion.rotations import axis_angle_to_quat, quat_mul
@@ -42,7 +42,7 @@ def test_flat_foot_rest_takes_the_planted_pitch_of_the_source():
     aim[:, lt] = aim[:, la] + bone * np.array([np.cos(pitch), 0.0, -np.sin(pitch)])
     aim[10:, la, 2] += 0.1   # the foot lifted in half the frames: only the rest is planted
     aim[10:, lt, 2] += 0.1 + 0.05
-    out = retarget._foot_rest_directions(aim, positions)
+    out = retarget_solve.foot_rest_directions(aim, positions)
     v = out[('L_Ankle', 'L_Toe')]
     smpl_bone = positions[lt] - positions[la]
     assert np.linalg.norm(v) == pytest.approx(np.linalg.norm(smpl_bone))

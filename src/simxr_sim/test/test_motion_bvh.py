@@ -7,7 +7,7 @@ import pytest
 from simxr_sim.core import motion as mo
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.motion.metrics import bone_direction_errors
-from simxr_sim.core.motion.retarget import PRIMARY_CHILD
+from simxr_sim.core.motion.retarget_solve import PRIMARY_CHILD, TRUNK_BONES
 from simxr_sim.core.motion.rotations import axis_angle_to_mat, euler_to_mat
 
 # The shared mocap beside the repository (absent on a user's machine: those tests skip).
@@ -15,7 +15,7 @@ BANDAI = Path(__file__).resolve().parents[3].parent / 'shared' / 'motions' / 'ba
 PAIRS = [(i, smpl.body_index(c)) for i, n in enumerate(smpl.BODY_NAMES)
          if (c := PRIMARY_CHILD[n]) is not None]
 LIMB_PAIRS = [p for p in PAIRS if p[0] != 0]
-TRUNK = {smpl.body_index(a) for pair in mo.retarget.TRUNK_BONES for a in pair}
+TRUNK = {smpl.body_index(a) for pair in TRUNK_BONES for a in pair}
 LIMB_ONLY_PAIRS = [p for p in LIMB_PAIRS if not (p[0] in TRUNK and p[1] in TRUNK)]
 
 

@@ -40,7 +40,8 @@ from simxr_data.core.randomization import RandomizationConfig, sample
 from simxr_data.errors import DatasetError, MotionInputError
 from simxr_sensors.core.bag.qos import QosSpec
 from simxr_sensors.core.bag.writer import BagWriter, CHUNK_COMPRESSIONS
-from simxr_sensors.core.rig import find_rig, Rig
+from simxr_sensors.core.rig import Rig
+from simxr_sensors.core.rig_file import find_rig
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.motion.rotations import mat_to_quat as matrix_to_quat_wxyz
 from simxr_sim.core.motion.spec import expand_specs, is_procedural, load_motion, spec_seconds

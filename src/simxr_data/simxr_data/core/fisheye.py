@@ -2,7 +2,7 @@
 True equidistant fisheye images from pinhole renders: cube-map faces, cropped, then remapped.
 
 MuJoCo renders pinhole views only. For each fisheye camera every valid pixel's ray (the
-inverse of the rig's equidistant model, ``simxr_sensors.core.rig.unproject_pixels``) is
+inverse of the rig's equidistant model, ``simxr_sensors.core.lens.unproject_pixels``) is
 assigned to one of five cube faces about the optical axis (front, right, left, down, up);
 each face is rendered as an off-axis pinhole view cropped to the rays that fall on it, at the
 sampling density the fisheye needs there (times ``supersample``). All faces of all cameras
@@ -19,7 +19,8 @@ import math
 import numpy as np
 
 from simxr_data.errors import RenderConfigError
-from simxr_sensors.core.rig import CameraModel, unproject_pixels
+from simxr_sensors.core.lens import unproject_pixels
+from simxr_sensors.core.rig import CameraModel
 
 #: Face axes (columns: face x right, y down, z forward) in the optical frame.
 FACE_ROTATIONS = (

@@ -37,7 +37,7 @@ from simxr_ros.params import declare_config
 from simxr_ros.qos import sensor_qos, STATE_HISTORY_QOS
 from simxr_ros.runtime import exit_process, run_node
 from simxr_ros.stamps import stamp_ns
-from simxr_sensors.core.rig import find_rig
+from simxr_sensors.core.rig_file import find_rig
 from simxr_sim.core.state_cdr import decode_reference, decode_state
 from simxr_sim.nodes.convert import wire_body_arrays
 

@@ -52,7 +52,7 @@ from simxr_sensors.core.ingest import (IngestConfig, IngestStats, problem_messag
                                        ProblemTracker, STAGES)
 from simxr_sensors.core.latency import LatencyStats
 from simxr_sensors.core.preprocess import rig_preprocessors
-from simxr_sensors.core.rig import find_rig
+from simxr_sensors.core.rig_file import find_rig
 from simxr_sensors.core.sync import Dropped, Observation, Synchronizer
 from simxr_sensors.core.twist import TwistEstimator
 from simxr_sensors.core.validate import check_size, image_to_mono, PoseValidator, StampOrder

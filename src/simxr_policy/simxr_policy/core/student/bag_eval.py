@@ -35,7 +35,8 @@ from simxr_policy.core.student.node_config import StudentNodeConfig
 from simxr_policy.core.student.policy import (HeadsetMount, load_student, shipped_student,
                                               SHIPPED_STUDENTS, StudentPolicy)
 from simxr_policy.errors import PolicyConfigError
-from simxr_sensors.core.rig import find_rig, Rig
+from simxr_sensors.core.rig import Rig
+from simxr_sensors.core.rig_file import find_rig
 from simxr_sim.core.progress import ProgressBar
 import torch
 

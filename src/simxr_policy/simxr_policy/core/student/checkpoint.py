@@ -41,7 +41,7 @@ def read_headset_checkpoint(path: str | Path, kind: str, what: str, remedy: str,
     """
     from simxr_policy.core.config_io import from_dict
     from simxr_policy.errors import CheckpointError
-    from simxr_sensors.core.rig import rig_from_dict
+    from simxr_sensors.core.rig_file import rig_from_dict
     state = ckpt.load(path)
     if state.meta.get('kind') != kind:
         raise CheckpointError(f'{path} is not a {what} checkpoint (kind '

@@ -27,7 +27,8 @@ from simxr_policy.core.student.inputs import headset_track, HeadsetTrack
 from simxr_policy.errors import PolicyInputError
 from simxr_sensors.core.bag.source import BagSource
 from simxr_sensors.core.preprocess import rig_preprocessors
-from simxr_sensors.core.rig import find_rig, Rig, rig_from_dict
+from simxr_sensors.core.rig import Rig
+from simxr_sensors.core.rig_file import find_rig, rig_from_dict
 from simxr_sim.core.humanoid import smpl
 from simxr_sim.core.motion.rotations import quat_to_mat
 
