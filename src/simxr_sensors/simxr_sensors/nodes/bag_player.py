@@ -34,23 +34,20 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from simxr_ros.params import declare_value
 from simxr_ros.runtime import exit_process, run_node, USAGE_STATUS
 from simxr_ros.stamps import stamp_msg, stamp_ns
 from simxr_sensors.core.bag import (adapt_offer, BagSource, CUMULATIVE_ACK_TYPES, parse_remaps,
-                                    parse_wait_subscribers, PlaybackEngine, PlayerConfig,
-                                    QosSpec)
+                                    parse_wait_subscribers, PlaybackEngine, PlayerConfig)
 from simxr_sensors.errors import BagConfigError, BagError, MessageTypeError
+from simxr_sensors.nodes.bag_ros import import_message_class, qos_to_rclpy
 from std_msgs.msg import Header
 from std_srvs.srv import SetBool, Trigger
 
 #: Lockstep: seconds of holding for unmatched topics before a warning says which.
 _MATCH_WARN_S = 5.0
-#: Durations at or above this many ns are infinite in ROS (2**63-1 or 2**31-1 s).
-_INFINITE_NS = 2 ** 62
 
 # name: (default, description); STRING_ARRAY parameters have no default value.
 PLAYER_PARAMETERS: Dict[str, Any] = {
@@ -81,61 +78,6 @@ PLAYER_PARAMETERS: Dict[str, Any] = {
                                   'until N subscribers matched'),
     'wait_for_acked_timeout': (1.0, 'wall s to wait at the end for reliable subscribers'),
 }
-
-
-def import_message_class(msgtype: str) -> Any:
-    """Return the rclpy message class for 'pkg/msg/Name' by importing `pkg.msg`."""
-    parts = msgtype.split('/')
-    if len(parts) != 3:
-        raise MessageTypeError(f'{msgtype!r} is not a message type name (pkg/msg/Name)')
-    try:
-        return getattr(importlib.import_module(f'{parts[0]}.{parts[1]}'), parts[2])
-    except (ImportError, AttributeError) as exc:
-        raise MessageTypeError(
-            f'cannot import message type {msgtype} ({exc}): build the package {parts[0]} '
-            'and source its install/setup.bash, or leave the topic out') from None
-
-
-def _policy(enum: Any, name: str, default: Any) -> Any:
-    return getattr(enum, name.upper(), default)
-
-
-def qos_to_rclpy(spec: QosSpec) -> QoSProfile:
-    """Build the rclpy profile of a QosSpec (0 durations stay at the rmw default)."""
-    profile = QoSProfile(
-        history=_policy(HistoryPolicy, spec.history, HistoryPolicy.KEEP_LAST),
-        depth=max(spec.depth, 1),
-        reliability=_policy(ReliabilityPolicy, spec.reliability, ReliabilityPolicy.RELIABLE),
-        durability=_policy(DurabilityPolicy, spec.durability, DurabilityPolicy.VOLATILE),
-        liveliness=_policy(LivelinessPolicy, spec.liveliness, LivelinessPolicy.AUTOMATIC))
-    if spec.deadline_ns:
-        profile.deadline = Duration(nanoseconds=spec.deadline_ns)
-    if spec.lifespan_ns:
-        profile.lifespan = Duration(nanoseconds=spec.lifespan_ns)
-    if spec.liveliness_lease_ns:
-        profile.liveliness_lease_duration = Duration(nanoseconds=spec.liveliness_lease_ns)
-    return profile
-
-
-def _finite_ns(duration: Any) -> int:
-    value = int(getattr(duration, 'nanoseconds', 0))
-    return 0 if value <= 0 or value >= _INFINITE_NS else value
-
-
-def qos_from_rclpy(profile: QoSProfile) -> QosSpec:
-    """Copy an rclpy profile (e.g. a publisher's, from the graph) into a QosSpec."""
-    def name(policy: Any, default: str) -> str:
-        value = getattr(policy, 'name', '').lower()
-        return default if value in ('', 'unknown', 'system_default') else value
-    return QosSpec(
-        reliability=name(profile.reliability, 'reliable'),
-        durability=name(profile.durability, 'volatile'),
-        history=name(profile.history, 'keep_last'),
-        depth=int(profile.depth),
-        deadline_ns=_finite_ns(profile.deadline),
-        lifespan_ns=_finite_ns(profile.lifespan),
-        liveliness=name(profile.liveliness, 'automatic'),
-        liveliness_lease_ns=_finite_ns(profile.liveliness_lease_duration))
 
 
 def _optional_srv(name: str) -> Optional[Any]:

@@ -25,8 +25,7 @@ from simxr_ros.runtime import exit_process, run_node
 from simxr_sensors.core.bag import adapt_request, BagWriter, RecorderConfig
 from simxr_sensors.core.bag.msgdefs import ament_prefixes
 from simxr_sensors.errors import BagError, MessageTypeError
-from simxr_sensors.nodes.bag_player import (import_message_class, qos_from_rclpy,
-                                            qos_to_rclpy)
+from simxr_sensors.nodes.bag_ros import import_message_class, qos_from_rclpy, qos_to_rclpy
 
 # name: (default, description)
 RECORDER_PARAMETERS: Dict[str, Any] = {
