@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from simxr_sim.core.motion.blend import blend, BlendConfig, chain, heading_yaw, place
+from simxr_sim.core.motion.blend import blend, BlendConfig, chain, place, root_heading
 from simxr_sim.core.motion.motion import fk
 from simxr_sim.core.reference import load_motion
 from simxr_sim.errors import MotionError, MotionSpecError
@@ -24,7 +24,7 @@ def test_place_moves_the_clip_on_the_floor_and_keeps_its_shape(clips):
     walk = clips[0]
     placed = place(walk, np.array([3.0, -2.0]), 1.0)
     assert placed.root_trans[0, :2] == pytest.approx([3.0, -2.0])
-    assert float(heading_yaw(placed.local_quats[0, 0])) == pytest.approx(1.0)
+    assert float(root_heading(placed.local_quats[0, 0])) == pytest.approx(1.0)
     assert placed.root_trans[:, 2] == pytest.approx(walk.root_trans[:, 2])  # heights kept
     a, _ = fk(walk)
     b, _ = fk(placed)
@@ -42,7 +42,7 @@ def test_blend_keeps_both_clips_and_crosses_without_a_jump(clips):
     assert out.num_frames == a.num_frames + b.num_frames - k
     seam = a.num_frames - k
     assert np.allclose(out.local_quats[:seam], a.local_quats[:seam])
-    tail = place(b, a.root_trans[seam], float(heading_yaw(a.local_quats[seam, 0])))
+    tail = place(b, a.root_trans[seam], float(root_heading(a.local_quats[seam, 0])))
     assert np.allclose(out.root_trans[a.num_frames:], tail.root_trans[k:])
     # No jump at the seams: no body moves more in a frame than the faster clip does.
     assert _max_step(out) <= 1.05 * max(_max_step(a), _max_step(b))

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 from simxr_policy.errors import PolicyInputError
 from simxr_sim.core.humanoid import smpl
+from simxr_sim.core.motion.rotations import heading_yaw
 
 PROPRIO_SIZE = 1 + 3 * (smpl.NUM_BODIES - 1) + 6 * smpl.NUM_BODIES + 6 * smpl.NUM_BODIES
 GOAL_SIZE_PER_BODY = 24
@@ -103,11 +104,6 @@ def future_feature_sources(num_tracked: int, num_future: int) -> np.ndarray:
     per_body = first_goal + 3 * (_GOAL_VECTORS - _FUTURE_VECTORS) + np.arange(
         FUTURE_SIZE_PER_BODY)[None]
     return np.tile(per_body.reshape(-1), num_future)
-
-
-def heading_yaw(root_rot: np.ndarray) -> np.ndarray:
-    """Yaw (N,) in rad of the root's x axis projected on the floor, from (N, 3, 3)."""
-    return _xp(root_rot).arctan2(root_rot[..., 1, 0], root_rot[..., 0, 0])
 
 
 def heading_inverse(root_rot: np.ndarray) -> np.ndarray:

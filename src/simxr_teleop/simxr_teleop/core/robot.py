@@ -18,6 +18,7 @@ import xml.etree.ElementTree as ET
 
 import mujoco
 import numpy as np
+from simxr_sim.core.motion.rotations import euler_to_mat, mat_to_quat
 from simxr_teleop.errors import RobotDescriptionError
 import yaml
 
@@ -306,10 +307,7 @@ def _fmt(values) -> str:
 
 def _rpy_quat(rpy: tuple[float, float, float]) -> np.ndarray:
     """Return the wxyz quaternion of URDF roll-pitch-yaw (R = Rz(y) Ry(p) Rx(r))."""
-    r, p, y = (v / 2.0 for v in rpy)
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
+    return mat_to_quat(euler_to_mat(np.asarray(rpy[::-1], dtype=np.float64), 'ZYX'))
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ import numpy as np
 from simxr_sim.errors import MotionError
 
 from .motion import Motion, resample
-from .rotations import quat_mul, quat_slerp, quat_to_mat, rot_z
+from .rotations import heading_yaw, quat_mul, quat_slerp, quat_to_mat, rot_z
 
 
 @dataclass(frozen=True)
@@ -41,15 +41,14 @@ class BlendConfig:
                               'number of seconds')
 
 
-def heading_yaw(root_quat: np.ndarray) -> np.ndarray:
+def root_heading(root_quat: np.ndarray) -> np.ndarray:
     """Return the yaw (rad) of the root's forward (x) axis projected on the floor."""
-    rot = quat_to_mat(np.asarray(root_quat, dtype=np.float64))
-    return np.arctan2(rot[..., 1, 0], rot[..., 0, 0])
+    return heading_yaw(quat_to_mat(np.asarray(root_quat, dtype=np.float64)))
 
 
 def place(motion: Motion, xy: np.ndarray, yaw: float) -> Motion:
     """Return ``motion`` turned about Z and shifted: frame 0 at ``xy`` (m), facing ``yaw``."""
-    turn = float(yaw - heading_yaw(motion.local_quats[0, 0]))
+    turn = float(yaw - root_heading(motion.local_quats[0, 0]))
     rz = rot_z(np.array(turn))
     start = motion.root_trans[0] * np.array([1.0, 1.0, 0.0])
     trans = (motion.root_trans - start) @ rz.T + np.array([xy[0], xy[1], 0.0])
@@ -69,7 +68,7 @@ def blend(a: Motion, b: Motion, config: BlendConfig = BlendConfig()) -> Motion:
     k = int(min(round(config.blend_s * a.fps), a.num_frames - 1, b.num_frames - 1))
     seam = a.num_frames - max(k, 0)
     b = place(b, a.root_trans[seam - 1 if k == 0 else seam],
-              float(heading_yaw(a.local_quats[seam - 1 if k == 0 else seam, 0])))
+              float(root_heading(a.local_quats[seam - 1 if k == 0 else seam, 0])))
     if k <= 0:
         trans = np.concatenate([a.root_trans, b.root_trans[1:]])
         quats = np.concatenate([a.local_quats, b.local_quats[1:]])

@@ -300,6 +300,16 @@ def project_to_so3(m: np.ndarray) -> np.ndarray:
     return u @ vt
 
 
+def heading_yaw(rot: np.ndarray) -> np.ndarray:
+    """
+    Return the yaw (rad, shape ``(...)``) of rotations' x axes projected on the floor (Z up).
+
+    ``rot`` is (..., 3, 3), a NumPy array or a torch tensor (tensor methods only).
+    """
+    x, y = rot[..., 0, 0], rot[..., 1, 0]
+    return np.arctan2(y, x) if isinstance(rot, np.ndarray) else y.atan2(x)
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
     v = np.asarray(v, dtype=np.float64)
     n = np.linalg.norm(v, axis=-1, keepdims=True)
