@@ -65,6 +65,19 @@ def test_resume_refuses_other_motions_or_config(tmp_path, tiny_config):
     with pytest.raises(PolicyConfigError, match='another config'):
         train(replace(tiny_config, seed=5), tmp_path / 'run', resume=True,
               progress=lambda s: None)
+    with pytest.raises(PolicyConfigError, match='another config'):
+        train(replace(tiny_config, sampler=replace(tiny_config.sampler, boost=9.0)),
+              tmp_path / 'run', resume=True, progress=lambda s: None)
+
+
+def test_resume_takes_a_new_evaluation_and_checkpoint_cadence(tmp_path, tiny_config):
+    from dataclasses import replace
+    train(tiny_config, tmp_path / 'run', stop_at=2, progress=lambda s: None)
+    slower = replace(tiny_config, checkpoint_every=tiny_config.checkpoint_every + 1,
+                     sampler=replace(tiny_config.sampler,
+                                     eval_every=tiny_config.sampler.eval_every + 5))
+    resumed = train(slower, tmp_path / 'run', resume=True, progress=lambda s: None)
+    assert resumed.iteration == tiny_config.total_iterations
 
 
 def _levitation(path):

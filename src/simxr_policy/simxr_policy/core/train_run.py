@@ -283,10 +283,17 @@ def _resumable(config: dict) -> dict:
 
     The wall-time limit and the iteration count may change (a longer run changes the LR
     schedule after the resume point, so only an unchanged config repeats a run exactly), and
-    so may the device (a CPU run continued on a GPU is the same run, not bit for bit).
+    so may the device (a CPU run continued on a GPU is the same run, not bit for bit). So may
+    the cadence of checkpoints and of evaluations on the training set (``checkpoint_every``,
+    ``sampler.eval_every``): on hundreds of clips an evaluation can cost as much as the
+    training between two, which a user tunes once the run is under way; the sampler then
+    re-weights its clips at the new cadence, so again only an unchanged config repeats a run.
     """
-    return {k: v for k, v in config.items()
-            if k not in ('max_wall_minutes', 'total_iterations', 'device')}
+    kept = {k: v for k, v in config.items()
+            if k not in ('max_wall_minutes', 'total_iterations', 'device', 'checkpoint_every')}
+    if isinstance(kept.get('sampler'), dict):
+        kept['sampler'] = {k: v for k, v in kept['sampler'].items() if k != 'eval_every'}
+    return kept
 
 
 def _with_defaults(config: dict, defaults: dict) -> dict:
