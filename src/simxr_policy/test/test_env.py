@@ -190,3 +190,54 @@ def test_evaluate_plays_past_the_strict_rule_and_matches_the_env_termination(lib
         assert ep.figures.scored_frames == ep.failure_frame > 0
     assert result.failed_by('any_body') == tuple(TINY_MOTIONS)
     assert result.summary()['success_rate_any_body'] == 0.0
+
+
+def test_stepping_some_environments_keeps_the_others_frames_and_states(library):
+    cfg = EnvConfig(num_envs=3, num_workers=1, max_episode_ticks=None, random_start=False)
+    with ImitationEnv(cfg, library, auto_reset=False) as env:
+        env.reset(np.arange(3), np.array([0, 1, 0]), np.zeros(3, dtype=np.int64))
+        env.state = env.physics.read_state()
+        before = env.state.body_pos.copy()
+        env.step(np.zeros((3, 69)), rng=None, env_ids=np.array([1]))
+        assert env.frame.tolist() == [0, 1, 0] and env.ticks.tolist() == [0, 1, 0]
+        assert np.array_equal(env.state.body_pos[[0, 2]], before[[0, 2]])
+        assert not np.array_equal(env.state.body_pos[1], before[1])
+
+
+def test_evaluate_gives_each_motion_the_same_ticks_whatever_the_slots(library):
+    """Slots refilled longest first: a motion's result does not follow its slot or order."""
+    import torch
+    from simxr_policy.core.networks import ActorCritic
+    from simxr_policy.core.train_run import deterministic_policy
+    motions = TINY_MOTIONS + ('procedural:wave:1', 'procedural:squat:2', 'procedural:step:1')
+    lib = build_library(motions, 30.0)
+    torch.manual_seed(0)
+    network = deterministic_policy(ActorCritic(observation_size(), 69))
+
+    def pd_baseline(obs):
+        return np.zeros((len(obs), 69))
+
+    def run(policy, slots, order):
+        cfg = EnvConfig(num_envs=slots, num_workers=1, max_distance=0.5,
+                        max_episode_ticks=None, random_start=False)
+        with ImitationEnv(cfg, lib, auto_reset=False) as env:
+            done = []
+            result = evaluate(policy, env, names=order, record=(motions[2],),
+                              progress=lambda d, t: done.append((d, t)))
+        assert [m.name for m in result.motions] == list(order)
+        assert done[-1] == (len(motions), len(motions)) and len(done) == len(motions)
+        return {m.name: m.as_dict() for m in result.motions}, result.trajectories
+
+    # Without a network the physics alone decides: the same bits at any slot count and order
+    # (NaN figures of an unscored joint compare equal as NaN).
+    (a, traj_a), (b, traj_b) = run(pd_baseline, 2, motions), run(pd_baseline, 4, motions[::-1])
+    for name in motions:
+        np.testing.assert_equal(a[name], b[name])
+    assert list(traj_a) == [motions[2]]
+    np.testing.assert_array_equal(traj_a[motions[2]].hinges, traj_b[motions[2]].hinges)
+    # A network's row can take other last bits at another position in the batch (its GEMM
+    # blocks), so with one the figures agree to rounding.
+    (a, _), (b, _) = run(network, 3, motions), run(network, 3, motions[::-1])
+    for name in motions:
+        assert a[name]['success'] == b[name]['success']
+        assert a[name]['g_mpjpe_mm'] == pytest.approx(b[name]['g_mpjpe_mm'], rel=1e-6)

@@ -66,6 +66,23 @@ def test_batch_equals_serial(workers):
         assert state.body_pos.shape == (NUM_ENVS, 24, 3) and state.root_pos.shape == (5, 3)
 
 
+def test_stepping_some_environments_leaves_the_others_and_equals_the_serial_ticks():
+    rng = np.random.default_rng(4)
+    serial = [Physics() for _ in range(NUM_ENVS)]
+    with BatchPhysics(NUM_ENVS, num_workers=2) as batch:
+        for tick in range(12):
+            targets = _targets(rng)
+            ids = np.array([0, 2, 3]) if tick % 2 else np.array([1, 4])
+            before = batch.read_state()
+            batch.step(targets, env_ids=ids)
+            for i in ids:
+                serial[i].step(targets[i])
+            state = _assert_equal(batch, serial)
+            idle = np.setdiff1d(np.arange(NUM_ENVS), ids)
+            assert np.array_equal(state.joint_pos[idle], before.joint_pos[idle])
+            assert np.array_equal(state.time[idle], before.time[idle])
+
+
 def test_bad_input_is_refused_and_leaves_the_batch_as_it_was():
     with BatchPhysics(NUM_ENVS, num_workers=1) as batch:
         before = batch.read_state()

@@ -350,15 +350,29 @@ class ImitationEnv:
         return pd_targets(self.config, action, self._table.hinge[rows],
                           self._table.hinge_vel[rows])
 
-    def step(self, action: np.ndarray, rng: np.random.Generator) -> StepOutput:
-        """Run one tick for every environment (see the module docstring)."""
-        return self.step_targets(self.targets(np.asarray(action, dtype=np.float64)), rng)
+    def step(self, action: np.ndarray, rng: np.random.Generator,
+             env_ids: np.ndarray | None = None) -> StepOutput:
+        """Run one tick for every environment, or for ``env_ids`` (see ``step_targets``)."""
+        return self.step_targets(self.targets(np.asarray(action, dtype=np.float64)), rng,
+                                 env_ids)
 
-    def step_targets(self, targets: np.ndarray, rng: np.random.Generator) -> StepOutput:
-        """Run one tick from PD targets (N, 69) in rad (a policy that outputs targets)."""
-        diverged = self.physics.step(np.asarray(targets, dtype=np.float64))
-        self.frame += 1
-        self.ticks += 1
+    def step_targets(self, targets: np.ndarray, rng: np.random.Generator,
+                     env_ids: np.ndarray | None = None) -> StepOutput:
+        """
+        Run one tick from PD targets (N, 69) in rad (a policy that outputs targets).
+
+        With ``env_ids`` only those environments tick (physics, frame, tick count, return,
+        end and reset); the others keep their state, and their rows of the output describe it.
+        """
+        ticking = np.ones(self.num_envs, dtype=bool)
+        if env_ids is None:
+            diverged = self.physics.step(np.asarray(targets, dtype=np.float64))
+        else:
+            ticking[:] = False
+            ticking[np.asarray(env_ids, dtype=np.int64)] = True
+            diverged = self.physics.step(np.asarray(targets, dtype=np.float64), env_ids)
+        self.frame += ticking
+        self.ticks += ticking
         self.state = state = self.physics.read_state()
         sim = body_frame(state)
         ref = self.reference(self.frame)
@@ -373,9 +387,9 @@ class ImitationEnv:
         final_obs = np.where(trunc[:, None], obs, 0.0)
         motion = self.motion.copy()
         reward = reward_lib.total_reward(terms)
-        self.returns += reward
+        self.returns += np.where(ticking, reward, 0.0)
         episode_ticks, episode_return = self.ticks.copy(), self.returns.copy()
-        done = np.flatnonzero(failed | trunc)
+        done = np.flatnonzero((failed | trunc) & ticking)
         if self.auto_reset and len(done):
             m, f = self.sample_starts(rng, len(done))
             self.reset(done, m, f)

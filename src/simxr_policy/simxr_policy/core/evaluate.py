@@ -28,11 +28,8 @@ from simxr_eval.core import criteria
 from simxr_eval.core.aggregate import aggregate, failed as failed_episodes
 from simxr_eval.core.episode import EpisodeResult, evaluate_episode, MetricsConfig
 from simxr_policy.core.env import ImitationEnv
-from simxr_sim.core.humanoid import smpl
+from simxr_policy.core.eval_play import play_motions, PlayedMotion, Policy
 from simxr_sim.core.reference import ReferenceTrack
-
-Policy = Callable[[np.ndarray], np.ndarray]
-_HEAD = smpl.body_index(smpl.HEAD_BODY)
 #: mean horizontal pelvis speed of a reference (m/s) from which its motion counts as locomotion
 LOCOMOTION_SPEED_MPS = 0.3
 
@@ -142,85 +139,38 @@ def metrics_config(env: ImitationEnv) -> MetricsConfig:
 
 
 def evaluate(policy: Policy, env: ImitationEnv, names: tuple[str, ...] | None = None,
-             record: Collection[str] = ()) -> EvalResult:
+             record: Collection[str] = (),
+             progress: Callable[[int, int], None] | None = None) -> EvalResult:
     """
     Play every motion of ``names`` (default: the env's library) once; see the module.
 
-    ``env`` must be built with ``auto_reset=False``; it runs ``env.num_envs`` motions at a
-    time. ``policy`` maps observations (N, D) to actions (N, 69). The motions named in
-    ``record`` keep their simulated trajectory (for videos).
+    ``env`` must be built with ``auto_reset=False``; its ``num_envs`` environments play the
+    motions as slots (``core/eval_play.py``). ``policy`` maps observations (N, D) to actions
+    (N, 69). The motions named in ``record`` keep their simulated trajectory (for videos).
+    ``progress(done, total)`` hears each motion that ends. Results keep the order of
+    ``names``.
     """
-    names = env.names if names is None else names
-    trajectories: dict[str, Trajectory] = {}
+    names = env.names if names is None else tuple(names)
     index = {n: i for i, n in enumerate(env.names)}
     config = metrics_config(env)
-    results = []
-    for start in range(0, len(names), env.num_envs):
-        chunk = [index[n] for n in names[start:start + env.num_envs]]
-        played = _play(policy, env, chunk, [env.names[m] in record for m in chunk])
-        for j, m in enumerate(chunk):
-            ticks, diverged_at = played.ticks[j], played.diverged_at[j]
-            sl = (slice(0, ticks), j)
-            episode = evaluate_episode(
-                played.sim_pos[sl], played.ref_pos[sl], sim_quat=played.sim_quat[sl],
-                contact=played.contact[sl], failed_at=None if diverged_at < 0 else diverged_at,
-                name=env.names[m], config=config)
-            results.append(MotionResult(env.names[m], played.last[j] / config.rate_hz,
-                                        episode, reference_speed(env.tracks[m].track)))
-            if j in played.poses:
-                trajectories[env.names[m]] = Trajectory(
-                    *(np.array(p[:max(ticks, 1)]) for p in zip(*played.poses[j])))
-    return EvalResult(tuple(results), trajectories)
+    results: dict[int, MotionResult] = {}
+    trajectories: dict[str, Trajectory] = {}
 
+    def finish(played: PlayedMotion) -> None:
+        name, ticks = env.names[played.motion], played.ticks
+        episode = evaluate_episode(
+            played.sim_pos[:ticks], played.ref_pos[:ticks], sim_quat=played.sim_quat[:ticks],
+            contact=played.contact[:ticks],
+            failed_at=None if played.diverged_at < 0 else played.diverged_at, name=name,
+            config=config)
+        results[played.motion] = MotionResult(
+            name, played.last / config.rate_hz, episode,
+            reference_speed(env.tracks[played.motion].track))
+        if played.poses:
+            trajectories[name] = Trajectory(*(np.array(p) for p in zip(*played.poses)))
+        if progress is not None:
+            progress(len(results), len(names))
 
-@dataclass
-class _Played:
-    """Per tick and env of one chunk: bodies, reference, contacts; how long each played."""
-
-    last: np.ndarray           # (N,) ticks to the motion's last frame
-    ticks: np.ndarray          # (N,) ticks played (the episode's frames)
-    diverged_at: np.ndarray    # (N,) tick of the first divergence, -1: none
-    sim_pos: np.ndarray        # (T, N, 24, 3)
-    sim_quat: np.ndarray       # (T, N, 24, 4)
-    contact: np.ndarray        # (T, N, 24)
-    ref_pos: np.ndarray        # (T, N, 24, 3)
-    poses: dict[int, list[tuple[np.ndarray, ...]]]
-
-
-def _play(policy: Policy, env: ImitationEnv, chunk: list[int], keep: list[bool]) -> _Played:
-    """Play the motions ``chunk`` (indices) from frame 0 in ``env``'s first len(chunk) envs."""
-    k = len(chunk)
-    motion = np.array(chunk + [chunk[0]] * (env.num_envs - k))
-    env.reset(np.arange(env.num_envs), motion, np.zeros(env.num_envs, dtype=np.int64))
-    env.state = env.physics.read_state()
-    obs = env.observe()
-    last = np.array([env.tracks[m].num_frames - 1 for m in motion])
-    playing = np.arange(env.num_envs) < k
-    ticks = np.zeros(env.num_envs, dtype=np.int64)
-    diverged_at = np.full(env.num_envs, -1)
-    # Whether the head and the PHC rule broke yet: once both have, so has any_body.
-    head_broken = np.zeros(env.num_envs, dtype=bool)
-    phc_broken = np.zeros(env.num_envs, dtype=bool)
-    frames: dict[str, list[np.ndarray]] = {'pos': [], 'quat': [], 'contact': [], 'ref': []}
-    poses = {j: [] for j in range(k) if keep[j]}
-    for tick in range(int(last[:k].max())):
-        obs = env.step(policy(obs), rng=None).obs
-        st, ref = env.state, env.reference(env.frame).pos
-        for key, value in (('pos', st.body_pos), ('quat', st.body_quat),
-                           ('contact', st.floor_contact), ('ref', ref)):
-            frames[key].append(value)
-        for j in poses:
-            poses[j].append((st.body_pos[j, 0].copy(), st.body_quat[j, 0].copy(),
-                             st.joint_pos[j].copy(), env.frame[j].copy()))
-        ticks += playing
-        new = np.zeros(env.num_envs, dtype=bool)
-        new[list(env.physics.last_reasons)] = True
-        diverged_at = np.where(playing & new & (diverged_at < 0), tick, diverged_at)
-        head_broken |= criteria.broken(criteria.HEAD, sim_head=st.body_pos[:, _HEAD],
-                                       headset=ref[:, _HEAD])
-        phc_broken |= criteria.broken(criteria.PHC, sim_pos=st.body_pos, ref_pos=ref)
-        playing &= (ticks < last) & (diverged_at < 0) & ~(head_broken & phc_broken)
-        if not playing.any():
-            break
-    return _Played(last, ticks, diverged_at, np.array(frames['pos']), np.array(frames['quat']),
-                   np.array(frames['contact']), np.array(frames['ref']), poses)
+    motions = [index[n] for n in names]
+    play_motions(policy, env, motions, {index[n] for n in record if n in index}, finish)
+    return EvalResult(tuple(results[m] for m in motions), trajectories)

@@ -129,7 +129,7 @@ def evaluate_imitator(imitator: Imitator, library: MotionLibrary, record: Collec
 
     With ``pd_baseline`` the action is zero in residual mode: the reference pose is the PD
     target, the PD-only baseline on the same humanoid and motions. ``progress(done, total)``
-    hears the motions done after each batch of ``num_envs`` motions played together.
+    hears each motion that ends.
     """
     from simxr_policy.core.train_config import eval_env_config
     from simxr_policy.core.train_run import deterministic_policy
@@ -142,18 +142,7 @@ def evaluate_imitator(imitator: Imitator, library: MotionLibrary, record: Collec
     else:
         policy = deterministic_policy(imitator.model)
     with ImitationEnv(config, library, auto_reset=False) as env:
-        # The batches evaluate() plays one after the other, asked for one at a time.
-        names, batch = env.names, env.num_envs
-        motions, trajectories = [], {}
-        for start in range(0, len(names), batch):
-            if progress is not None:
-                progress(start, len(names))
-            part = evaluate(policy, env, names=names[start:start + batch], record=record)
-            motions.extend(part.motions)
-            trajectories.update(part.trajectories)
-        if progress is not None:
-            progress(len(names), len(names))
-        return EvalResult(tuple(motions), trajectories)
+        return evaluate(policy, env, record=record, progress=progress)
 
 
 def export_inference(src: str | Path, dst: str | Path, extra_meta: dict | None = None) -> Path:

@@ -145,10 +145,12 @@ class BatchPhysics:
             raise ResetError(f'{name} has NaN or Inf entries; pass finite values')
         return out
 
-    def step(self, targets: np.ndarray) -> np.ndarray:
+    def step(self, targets: np.ndarray, env_ids: np.ndarray | None = None) -> np.ndarray:
         """
         Run one control tick for all environments; return the (N,) diverged flags.
 
+        With ``env_ids`` only those environments tick (the others' rows of ``targets`` are
+        ignored and their state stays); each one's tick is the same either way.
         ``last_reasons`` maps the diverged environments to their reasons afterwards.
         Targets beyond a joint's range are clamped to it (``ctrlrange``).
         """
@@ -156,12 +158,16 @@ class BatchPhysics:
         if targets.shape != (self.num_envs, smpl.NUM_DOF):
             raise TargetError(f'targets must have shape ({self.num_envs}, {smpl.NUM_DOF}), '
                               f'got {targets.shape}')
+        ticking = np.ones(self.num_envs, dtype=bool)
+        if env_ids is not None:
+            ticking[:] = False
+            ticking[np.asarray(env_ids, dtype=np.int64)] = True
         b = self._batch
         reasons: dict[int, str] = {}
         finite = np.isfinite(targets).all(axis=1)
-        for i in np.flatnonzero(~finite):
+        for i in np.flatnonzero(ticking & ~finite):
             reasons[int(i)] = 'non-finite PD targets'
-        run = np.flatnonzero(finite)
+        run = np.flatnonzero(ticking & finite)
         warnings = b.warning[:, _BAD_STATE_WARNINGS, _NUMBER].copy()
         self._ctrl[np.ix_(run, self._named.actuator_ids)] = targets[run]
         try:
