@@ -3,7 +3,7 @@ The imitator's evaluation, before and after, side by side: wall time, environmen
 
 Run from the repository root (after ``source scripts/env.sh``):
 
-    python bench/bench_eval_speed.py --checkpoint PATH --motions @list.txt
+    python bench/bench_eval_speed.py [--checkpoint PATH] [--motions SPEC ...]
         [--before REV] [--repeats 2]
 
 Each code tree (git revision ``--before``, exported to a temporary folder, and the working
@@ -13,6 +13,8 @@ evaluations call), in interleaved rounds so that host noise hits both alike. It 
 tree the median and p99 wall time of an evaluation, the environment-ticks the physics
 stepped (``BatchPhysics.step``) against the ticks the motions needed, and the headline
 figures, with the ratios to ``before``, and how many motions the two trees judge alike.
+Defaults: the shipped imitator on 12 procedural clips of unequal lengths (no data needed);
+for real motion, ``--motions @out/motions/bandai_stance/val.txt``.
 """
 
 import argparse
@@ -22,6 +24,10 @@ import tempfile
 
 import numpy as np
 from side_by_side import source_tree, TreeProcess
+from simxr_policy.core.shipped import shipped_checkpoint
+
+DEFAULT_MOTIONS = tuple(f'procedural:{k}:{s}:{s}' for k in ('stand', 'walk', 'wave')
+                        for s in (2, 4, 6, 9))
 
 # The child measures one code tree; it uses only APIs that the old tree has too.
 _CHILD = r"""
@@ -71,9 +77,12 @@ _FIGURES = (('success_rate', 'Succ', 100.0, '%'), ('time_up_fraction', 'time up'
 def main() -> None:
     """Run both trees in interleaved rounds and print the comparison."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
-    parser.add_argument('--checkpoint', required=True, help='an imitator checkpoint')
-    parser.add_argument('--motions', nargs='+', required=True, help='motion specs, @list.txt')
-    parser.add_argument('--before', default='HEAD', help='git revision of the baseline')
+    parser.add_argument('--checkpoint', default=None,
+                        help='an imitator checkpoint (default: the shipped one)')
+    parser.add_argument('--motions', nargs='+', default=list(DEFAULT_MOTIONS),
+                        help='motion specs, @list.txt')
+    parser.add_argument('--before', default='1ac315a~1',
+                        help='git revision of the baseline (default: before the slots)')
     parser.add_argument('--repeats', type=int, default=2)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -81,7 +90,8 @@ def main() -> None:
         script.write_text(_CHILD)
         trees = {f'before ({args.before})': source_tree(args.before, Path(tmp)),
                  'after': source_tree('worktree', Path(tmp))}
-        child_args = {'checkpoint': str(Path(args.checkpoint).resolve()),
+        checkpoint = Path(args.checkpoint) if args.checkpoint else shipped_checkpoint()
+        child_args = {'checkpoint': str(checkpoint.resolve()),
                       'motions': args.motions}
         procs = {name: TreeProcess(script, tree, child_args) for name, tree in trees.items()}
         rounds: dict[str, list[dict]] = {name: [] for name in procs}
