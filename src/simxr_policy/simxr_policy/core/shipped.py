@@ -30,3 +30,21 @@ def shipped_checkpoint(filename: str = SHIPPED_CHECKPOINT) -> Path:
     raise CheckpointError(f'the shipped checkpoint {filename} is in none of '
                           f'{[str(c) for c in candidates]}; pass a checkpoint path or train one '
                           'with "simxr train imitator"')
+
+
+def resolve_imitator(name: str = '') -> Path:
+    """
+    Return the imitator a config or a student's metadata names.
+
+    ``''`` is the shipped default; the file name of a shipped checkpoint (a student's
+    ``teacher``, e.g. ``imitator_bandai_stage1.safetensors``, the teacher the shipped students
+    were distilled from) is that file; anything else is a path.
+    """
+    if not name:
+        return shipped_checkpoint()
+    if Path(name).name == name:
+        try:
+            return shipped_checkpoint(name)
+        except CheckpointError:
+            pass
+    return Path(name)

@@ -25,7 +25,7 @@ import numpy as np
 from simxr_eval.core.aggregate import aggregate, per_joint_table, summary_table, TABLE_LEGEND
 from simxr_policy.core import checkpoint as ckpt
 from simxr_policy.core.imitator import Imitator
-from simxr_policy.core.shipped import shipped_checkpoint
+from simxr_policy.core.shipped import resolve_imitator, shipped_checkpoint
 from simxr_policy.core.student.data import (dataset_rig, FrameStore, HeadsetSequence,
                                             read_bag, read_dataset)
 from simxr_policy.core.student.evaluate import evaluate_sequences
@@ -72,8 +72,7 @@ def resolve_policy(name: str) -> tuple[str, StudentPolicy | None, Imitator]:
         return 'imitator', None, Imitator.load(path)
     student = load_student(path)
     teacher_name = student.meta.get('teacher', '')
-    teacher = Imitator.load(shipped_checkpoint() if teacher_name in ('', shipped_checkpoint().name)
-                            else teacher_name)
+    teacher = Imitator.load(resolve_imitator(teacher_name))
     kind = 'student' if student.config.uses_views else 'headset_only'
     return kind, student, teacher
 
@@ -82,8 +81,7 @@ def _kinpoly(path: Path) -> tuple[str, object, Imitator]:
     """KinPoly-v: the predictor of ``path`` and the imitator it was trained to drive."""
     predictor = load_kinpoly(path)
     name = predictor.meta.get('teacher', '')
-    return 'kinpoly_v', predictor, Imitator.load(
-        shipped_checkpoint() if name in ('', shipped_checkpoint().name) else name)
+    return 'kinpoly_v', predictor, Imitator.load(resolve_imitator(name))
 
 
 def read_inputs(paths: Sequence[Path], view_size: tuple[int, int], split: str,

@@ -46,7 +46,7 @@ from simxr_policy.core import checkpoint as ckpt
 from simxr_policy.core.config_io import to_dict
 from simxr_policy.core.imitator import Imitator
 from simxr_policy.core.sampler import HardNegativeSampler
-from simxr_policy.core.shipped import shipped_checkpoint
+from simxr_policy.core.shipped import resolve_imitator, shipped_checkpoint
 from simxr_policy.core.student import pretrain as pre
 from simxr_policy.core.student.buffer import AggregatedDataset
 from simxr_policy.core.student.checkpoint import KIND, save_student
@@ -137,7 +137,7 @@ def load_data(config: DistillConfig, progress: Callable[[str], None]) -> _Data:
 
 def load_teacher(config: DistillConfig) -> Imitator:
     """Return the imitator that labels the student's states."""
-    return Imitator.load(config.teacher or shipped_checkpoint())
+    return Imitator.load(resolve_imitator(config.teacher))
 
 
 def _labels(store: FrameStore, rows: np.ndarray, valid: np.ndarray, net: StudentNet,

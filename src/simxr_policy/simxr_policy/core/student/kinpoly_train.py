@@ -31,7 +31,7 @@ import numpy as np
 
 from simxr_policy.core.config_io import to_dict
 from simxr_policy.core.imitator import Imitator
-from simxr_policy.core.shipped import shipped_checkpoint
+from simxr_policy.core.shipped import resolve_imitator, shipped_checkpoint
 from simxr_policy.core.student import kinpoly_pose as kp, pretrain as pre
 from simxr_policy.core.student.data import (dataset_rig, FrameStore, HeadsetSequence,
                                             read_dataset)
@@ -257,7 +257,7 @@ def train_kinpoly(config: KinPolyTrainConfig, out_dir: str | Path,
     rng = np.random.default_rng(config.seed)
     t_start, cpu_start = time.perf_counter(), time.process_time()
     train, val, rig = load_data(config, progress)
-    teacher = Imitator.load(config.teacher or shipped_checkpoint())
+    teacher = Imitator.load(resolve_imitator(config.teacher))
     hum = teacher.env_config.humanoid
     mount = HeadsetMount.of(dataset_rig(Path(config.datasets[0])))
     tr = pose_data(train, teacher, mount, config.network)
