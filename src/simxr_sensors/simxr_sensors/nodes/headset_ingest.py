@@ -17,13 +17,11 @@ Services: ``~/calibrate`` (simxr_msgs/srv/Calibrate; waits for the wearer to sta
 then applies and saves the calibration), ``~/clear_calibration`` and ``~/reset``
 (std_srvs/Trigger). With ``calibrate_on_start`` the node calibrates once at start.
 
-Pipeline per image: its bytes read (core.image_cdr; images and camera infos are taken raw)
--> stamp order -> encoding/size -> preprocess (core.preprocess) -> the synchronizer
-(core.sync). Per pose: NaN/Inf, quaternion norm, stamp order, jumps
-(core.validate) -> REP-103 (core.frames) -> calibration detector and the synchronizer. An
-observation's pose has the calibration's floor offset added to z. The twist, the latency
-statistics and the calibration runs are core modules (``core.twist``, ``core.latency``,
-``core.calibration_session``); this node wires them to topics and services.
+Images and camera infos are taken raw (their CDR bytes). What happens to each input is
+``core.ingestor.HeadsetIngestor``'s (stamp order, encoding and size, preprocessing, pose
+checks, REP-103, the calibration detector, the synchronizer, the floor offset and twist of an
+observation, counters and latency); this node wires it to topics and services, logs what it
+reports, and publishes its observations.
 """
 
 from __future__ import annotations
@@ -43,20 +41,13 @@ from simxr_ros.core.guard import CallbackGuard
 from simxr_ros.params import declare_config
 from simxr_ros.qos import observation_qos, sensor_qos
 from simxr_ros.runtime import spin_node
-from simxr_ros.stamps import NANO, stamp_msg, stamp_ns
+from simxr_ros.stamps import stamp_msg, stamp_ns
 from simxr_sensors.core.calibration import CalibrationResult, load_calibration
-from simxr_sensors.core.calibration_session import CalibrationOutcome, CalibrationSession
-from simxr_sensors.core.frames import get_convention
-from simxr_sensors.core.image_cdr import decode_camera_info_size, decode_image, ImageWire
-from simxr_sensors.core.ingest import (IngestConfig, IngestStats, problem_message,
-                                       ProblemTracker, STAGES)
-from simxr_sensors.core.latency import LatencyStats
-from simxr_sensors.core.preprocess import rig_preprocessors
+from simxr_sensors.core.calibration_session import CalibrationOutcome
+from simxr_sensors.core.ingest import IngestConfig
+from simxr_sensors.core.ingestor import Events, HeadsetIngestor, ReadyObservation
 from simxr_sensors.core.rig_file import find_rig
-from simxr_sensors.core.sync import Dropped, Observation, Synchronizer
-from simxr_sensors.core.twist import TwistEstimator
-from simxr_sensors.core.validate import check_size, image_to_mono, PoseValidator, StampOrder
-from simxr_sensors.errors import CalibrationError, Rejected, SensorsError, TimeJump
+from simxr_sensors.errors import CalibrationError, SensorsError
 from simxr_sensors.nodes import convert
 from simxr_sensors.nodes.calibrate_service import CalibrateService
 from std_msgs.msg import Header
@@ -72,23 +63,9 @@ class HeadsetIngestNode(Node):
         self.config: IngestConfig = declare_config(self, IngestConfig)
         cfg = self.config
         self.rig = find_rig(cfg.rig)
-        self.convention = get_convention(cfg.pose_convention)
-        self.preprocessors = rig_preprocessors(self.rig, cfg.preprocess)
-        self.names = list(self.rig.camera_names)
-        self.sync = Synchronizer(self.names, cfg.sync)
-        self.pose_check = PoseValidator(cfg.validate, 'headset pose')
-        self.orders = [StampOrder(f'camera {n}', cfg.validate.time_jump_s) for n in self.names]
-        self.stats = IngestStats()
-        self.latency = LatencyStats(STAGES, cfg.latency_window)
-        self.twist = TwistEstimator()
-        self.calibration_session = CalibrationSession(cfg.calibration, self.rig)
-        self.calibration: Optional[CalibrationResult] = None
-        self.floor_offset = 0.0
-        self.height_scale = cfg.calibration.height_scale
+        self.ingestor = HeadsetIngestor(cfg, self.rig, time.monotonic())
+        self.names = self.ingestor.names
         self._calib_future: Optional[Future] = None
-        self._sequence = 0
-        self._last_jump: Optional[tuple[int, float]] = None
-        self._problems = ProblemTracker(time.monotonic())
         # Every callback takes the guard's lock and has a mutually exclusive group of its
         # own: a multi-threaded executor then dispatches every ready topic each cycle (fair,
         # each topic in order) instead of skipping those whose shared group is busy, which
@@ -99,7 +76,7 @@ class HeadsetIngestNode(Node):
             return MutuallyExclusiveCallbackGroup()
         self._zero_views = [convert.mono_image_msg(np.zeros(p.size[::-1], np.uint8),
                                                    p.output_model.frame_id, 0)
-                            for p in self.preprocessors]
+                            for p in self.ingestor.preprocessors]
         qos = sensor_qos(cfg.queue_depth, cfg.reliable)
         # The pose first: executors serve ready entities in creation order, and a set cannot
         # leave before its pose (a starved pose subscription turns good frames stale).
@@ -146,133 +123,66 @@ class HeadsetIngestNode(Node):
         if cfg.calibrate_on_start:
             self.start_calibration(cfg.calibration.timeout_s)
         self._update_poll()
+        size = self.ingestor.preprocessors[0].size
         self.get_logger().info(
             f'rig {self.rig.name}: {len(self.names)} cameras on {", ".join(self.image_topics)}; '
-            f'pose {cfg.pose_topic} ({self.convention.name}); views '
-            f'{self.preprocessors[0].size[0]}x{self.preprocessors[0].size[1]}')
+            f'pose {cfg.pose_topic} ({self.ingestor.convention.name}); views '
+            f'{size[0]}x{size[1]}')
 
-    # ---- helpers -----------------------------------------------------------------------
-    def _reject(self, stream: str, exc: Rejected) -> None:
-        self.stats.rejected[(stream, exc.reason)] += 1
-        self.get_logger().warning(f'rejected {stream}: {exc}', throttle_duration_sec=1.0)
+    # The ingestor's state, for tests and tools.
+    stats = property(lambda self: self.ingestor.stats)
+    sync = property(lambda self: self.ingestor.sync)
+    calibration_session = property(lambda self: self.ingestor.calibration_session)
+    floor_offset = property(lambda self: self.ingestor.floor_offset)
 
-    # ---- inputs ------------------------------------------------------------------------
+    # ---- inputs: each hands its message to the ingestor and acts on what it answers ----
     def on_image_bytes(self, index: int, data: bytes) -> None:
-        """Read one camera frame's CDR bytes and hand it on (a malformed one is rejected)."""
-        try:
-            image = decode_image(data)
-        except Rejected as exc:
-            self.stats.images[self.names[index]] += 1
-            self._reject(self.names[index], exc)
-            return
-        self.on_image(index, image)
-
-    def on_image(self, index: int, msg: ImageWire) -> None:
-        """Validate, preprocess and synchronize one camera frame."""
-        t0 = time.monotonic()
-        name = self.names[index]
-        self.stats.images[name] += 1
-        stamp = msg.stamp_ns
-        try:
-            self.orders[index].check(stamp)
-        except TimeJump as exc:
-            self.time_jump(str(exc), stamp)
-            self.orders[index].check(stamp)
-        except Rejected as exc:
-            self._reject(name, exc)
-            return
-        pre = self.preprocessors[index]
-        try:
-            if self.config.validate.require_native_size:
-                check_size(msg.width, msg.height, pre.raw_size, name)
-            mono = image_to_mono(msg.encoding, msg.width, msg.height, msg.step, msg.data,
-                                 bool(msg.is_bigendian))
-        except Rejected as exc:
-            self._reject(name, exc)
-            self._emit(self.sync.add_frame(index, stamp, None, time.monotonic()))
-            return
-        t1 = time.monotonic()
-        view = self.preprocessors[index].for_raw_size(mono.shape[1], mono.shape[0])(mono)
-        t2 = time.monotonic()
-        self.latency.add('decode_validate', t1 - t0)
-        self.latency.add('preprocess', t2 - t1)
-        self._emit(self.sync.add_frame(index, stamp, view, t0))
+        """Take one camera frame's CDR bytes."""
+        self._handle(self.ingestor.add_image_bytes(index, data, time.monotonic()))
 
     def on_camera_info_bytes(self, index: int, data: bytes) -> None:
-        """Check a camera's info against the rig (its size, where native size is required)."""
-        name = self.names[index]
-        self.stats.camera_infos[name] += 1
-        if not self.config.validate.require_native_size:
-            return   # images of another size are resized, their info with them
-        try:
-            info = decode_camera_info_size(data)
-            check_size(info.width, info.height, self.preprocessors[index].raw_size,
-                       f'{name} camera_info')
-        except Rejected as exc:
-            self._reject(f'{name} camera_info', exc)
+        """Take one camera info's CDR bytes (its size is checked against the rig)."""
+        self._handle(self.ingestor.add_camera_info_bytes(index, data))
 
     def on_pose(self, msg: PoseStamped) -> None:
-        """Validate a headset pose, convert it to REP-103 and hand it on."""
+        """Take a headset pose."""
         now = time.monotonic()
-        self.stats.poses += 1
         stamp, position, quat = convert.pose_stamped_arrays(msg)
-        try:
-            try:
-                position, quat = self.pose_check.check(stamp, position, quat)
-            except TimeJump as exc:
-                self.time_jump(str(exc), stamp)
-                position, quat = self.pose_check.check(stamp, position, quat)
-        except Rejected as exc:
-            self._reject('pose', exc)
-            return
-        if self.pose_check.jumped:
-            self.twist.reset()
-            self.get_logger().warning('headset pose moved for good (recentred?): accepted')
-        position, quat = self.convention.pose(position, quat)
-        outcome = self.calibration_session.add_pose(stamp, position, quat)
-        if outcome is not None:
-            self._end_calibration(outcome)
-        self._emit(self.sync.add_pose(stamp, position, quat, now))
+        self._handle(self.ingestor.add_pose(stamp, position, quat, now))
 
     def on_time_jump(self, msg: Header) -> None:
-        """Reset on a replay time jump, unless the streams already did for this jump."""
-        target = stamp_ns(msg.stamp)
-        if self._last_jump is not None:
-            jump_stamp, at = self._last_jump
-            if 0 <= jump_stamp - target <= NANO and time.monotonic() - at < 1.0:
-                self._last_jump = None
-                return
-        self.reset(f'time jump ({msg.frame_id or "jump"}) to {target / 1e9:.3f} s')
-
-    def time_jump(self, why: str, stamp: int) -> None:
-        """Reset because a stream's stamps went back (remember it for ~/loop)."""
-        self.reset(why)
-        self._last_jump = (stamp, time.monotonic())
+        """Take the replay's ~/loop (a time jump)."""
+        self._handle(self.ingestor.replay_jump(stamp_ns(msg.stamp), msg.frame_id,
+                                               time.monotonic()))
 
     def reset(self, why: str) -> None:
         """Forget every open set, pose and stamp; restart the sequence."""
-        self.sync.reset()
-        self.pose_check.reset()
-        for order in self.orders:
-            order.reset()
-        self.calibration_session.reset()
-        self.twist.reset()
-        self._sequence = 0
-        self._last_jump = None
-        self.stats.resets += 1
-        self.get_logger().info(f'reset: {why}')
+        self._handle(self.ingestor.reset(why))
 
     def _poll(self) -> None:
-        self._emit(self.sync.poll(time.monotonic()))
-        outcome = self.calibration_session.poll(time.monotonic())
-        if outcome is not None:
-            self._end_calibration(outcome)
+        self._handle(self.ingestor.poll(time.monotonic()))
 
     # ---- outputs -----------------------------------------------------------------------
+    def _handle(self, events: Events) -> None:
+        """Log and publish what an input produced."""
+        log = self.get_logger()
+        for why in events.resets:
+            log.info(f'reset: {why}')
+        for stream, exc in events.rejected:
+            log.warning(f'rejected {stream}: {exc}', throttle_duration_sec=1.0)
+        for note in events.notes:
+            log.warning(note)
+        for dropped in events.dropped:
+            log.warning(dropped.message, throttle_duration_sec=1.0)
+        if events.calibration is not None:
+            self._end_calibration(events.calibration)
+        self._update_poll()
+        for ready in events.observations:
+            self._publish(ready)
+
     def _update_poll(self) -> None:
         """Run the poll timer while a set is open or a calibration waits (its timeout)."""
-        polling = bool(self.sync.open_sets) or self.calibration_session.active or \
-            not self.config.poll_only_open
+        polling = self.ingestor.wants_polling
         if polling != self._polling:
             self._polling = polling
             if polling:
@@ -280,71 +190,30 @@ class HeadsetIngestNode(Node):
             else:
                 self._poll_timer.cancel()
 
-    def _emit(self, outputs: list) -> None:
-        self._update_poll()
-        for out in outputs:
-            if isinstance(out, Dropped):
-                if out.reason == 'stale_pose':
-                    self.stats.stale += 1
-                self.get_logger().warning(out.message, throttle_duration_sec=1.0)
-            elif isinstance(out, Observation):
-                self._publish(out)
-
-    def _publish(self, obs: Observation) -> None:
+    def _publish(self, ready: ReadyObservation) -> None:
         t0 = time.monotonic()
-        position = np.array(obs.position, dtype=np.float64)
-        position[2] += self.floor_offset
-        quat = obs.quat_wxyz
+        obs = ready.obs
         msg = HeadsetObservation(rig=self.rig.name, camera_names=list(self.names),
-                                 sequence=self._sequence)
+                                 sequence=ready.sequence)
         msg.header.stamp = stamp_msg(obs.stamp_ns)
         msg.header.frame_id = self.config.world_frame_id
-        msg.headset_pose = convert.pose_msg(position, quat)
-        msg.headset_twist = convert.twist_msg(*self.twist.update(obs.stamp_ns, position, quat))
+        msg.headset_pose = convert.pose_msg(ready.position, ready.quat_wxyz)
+        msg.headset_twist = convert.twist_msg(ready.linear, ready.angular)
         msg.views, msg.view_valid = convert.view_msgs(
             [None if f is None else f.payload for f in obs.frames],
             [None if f is None else f.stamp_ns for f in obs.frames], self._zero_views,
             obs.stamp_ns)
         self.pub.publish(msg)
-        self._sequence += 1
-        self.stats.published += 1
-        t1 = time.monotonic()
-        self.latency.add('sync_wait', max(0.0, t0 - obs.opened))
-        self.latency.add('assemble_publish', t1 - t0)
-        self.latency.add('end_to_end', t1 - obs.last_input)
+        self.ingestor.published(ready, t0, time.monotonic())
 
     def latency_summary(self) -> dict[str, tuple[float, float, int]]:
         """Return per stage (p50 ms, p99 ms, samples)."""
-        return self.latency.summary()
+        return self.ingestor.latency.summary()
 
     def diagnostics(self) -> Any:
         """Return the node's diagnostic status (see the module docstring)."""
-        sync = self.sync.stats
-        rate, new_problems = self._problems.update(time.monotonic(), self.stats.published,
-                                                   self.stats.rejected, sync.drops)
-        values: dict[str, Any] = {
-            'rig': self.rig.name, 'pose_convention': self.convention.name,
-            'observations': self.stats.published, 'observation_rate_hz': f'{rate:.2f}',
-            'sequence': self._sequence, 'complete_sets': sync.complete,
-            'overdue_sets': sync.overdue, 'open_sets': self.sync.open_sets,
-            'poses_received': self.stats.poses, 'resets': self.stats.resets,
-            'callback_errors': self.guard.errors, 'floor_offset_m': f'{self.floor_offset:.4f}',
-            'height_scale': f'{self.height_scale:.4f}',
-            'calibrating': self.calibration_session.active,
-        }
-        for name in self.names:
-            values[f'{name}.images'] = self.stats.images[name]
-            values[f'{name}.camera_infos'] = self.stats.camera_infos[name]
-            values[f'{name}.missing_views'] = sync.missing_views[name]
-            values[f'{name}.late_frames'] = sync.late_frames[name]
-        for (stream, reason), n in sorted(self.stats.rejected.items()):
-            values[f'rejected.{stream}.{reason}'] = n
-        for reason, n in sorted(sync.drops.items()):
-            values[f'dropped.{reason}'] = n
-        for stage, (p50, p99, n) in self.latency_summary().items():
-            values[f'latency_ms.{stage}.p50'] = f'{p50:.3f}'
-            values[f'latency_ms.{stage}.p99'] = f'{p99:.3f}'
-        ok, message = problem_message(new_problems)
+        ok, message, values = self.ingestor.diagnostic_values(time.monotonic(),
+                                                              self.guard.errors)
         return diagnostics.status(f'{self.get_name()}: headset ingestion', self.rig.name,
                                   diagnostics.OK if ok else diagnostics.WARN, message, values)
 
@@ -356,14 +225,12 @@ class HeadsetIngestNode(Node):
     def start_calibration(self, timeout_s: float, user: str = '', session: str = '',
                           save: bool = True, future: Optional[Future] = None) -> None:
         """Start waiting for a still period (the outcome completes ``future``)."""
-        self.calibration_session.start(time.monotonic(), timeout_s, user, session, save)
+        self.ingestor.start_calibration(time.monotonic(), timeout_s, user, session, save)
         self._calib_future = future
         self._update_poll()
         self.get_logger().info('calibrating: stand still and look straight ahead')
 
     def _end_calibration(self, outcome: CalibrationOutcome) -> None:
-        if outcome.result is not None:
-            self.apply_calibration(outcome.result)
         if outcome.ok:
             self.get_logger().info(outcome.message)
         else:
@@ -374,10 +241,7 @@ class HeadsetIngestNode(Node):
 
     def apply_calibration(self, result: CalibrationResult) -> None:
         """Use ``result`` from now on (floor offset on the output z, height scale)."""
-        self.calibration = result
-        self.floor_offset = result.floor_offset_m
-        self.height_scale = result.height_scale
-        self.twist.reset()
+        self.ingestor.apply_calibration(result)
 
     def destroy_node(self) -> None:
         """Stop the calibrate service's thread, then destroy the node."""
@@ -386,9 +250,7 @@ class HeadsetIngestNode(Node):
 
     def handle_clear_calibration(self, request: Any, response: Any) -> Any:
         """Drop the calibration (offset 0, the configured height scale)."""
-        self.calibration = None
-        self.floor_offset = 0.0
-        self.height_scale = self.config.calibration.height_scale
+        self.ingestor.clear_calibration()
         response.success, response.message = True, 'calibration cleared'
         return response
 
