@@ -6,8 +6,8 @@ from simxr_sim.core.motion import motion as motion_lib
 from simxr_sim.core.motion.rotations import mat_to_quat
 from simxr_sim.core.reference import build_library
 from simxr_teleop.core.retarget import RetargetConfig, Retargeter, RobotKinematics
-from simxr_teleop.core.robot import (available_robots, build_model, description_path,
-                                     load_description, ModelOptions)
+from simxr_teleop.core.robot import available_robots, description_path, load_description
+from simxr_teleop.core.robot_model import build_model, ModelOptions
 from simxr_teleop.core.sim_robot import SimRobot
 from simxr_teleop.errors import RetargetError, RobotDescriptionError
 import yaml

@@ -27,8 +27,8 @@ import mujoco
 import numpy as np
 from simxr_sim.core.humanoid import smpl
 
-from simxr_teleop.core.robot import (build_model, joint_index, ModelOptions,
-                                     RobotDescription)
+from simxr_teleop.core.robot import RobotDescription
+from simxr_teleop.core.robot_model import build_model, joint_index, ModelOptions
 from simxr_teleop.errors import RetargetError
 
 
