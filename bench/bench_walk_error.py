@@ -51,8 +51,8 @@ def play(checkpoint: str, motions: list[str]) -> list[PlayedMotion]:
 
 def up_ticks(p: PlayedMotion) -> int:
     """Return the ticks before the head left the reference head by 0.5 m."""
-    off = np.linalg.norm(p.sim_pos[:p.ticks, _HEAD] - p.ref_pos[:p.ticks, _HEAD], axis=-1)
-    broken = np.flatnonzero(off > criteria.SUCCESS_DISTANCE_M)
+    broken = np.flatnonzero(criteria.broken(criteria.HEAD, sim_head=p.sim_pos[:p.ticks, _HEAD],
+                                            headset=p.ref_pos[:p.ticks, _HEAD]))
     return int(broken[0]) if broken.size else p.ticks
 
 

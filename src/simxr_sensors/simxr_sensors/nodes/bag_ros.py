@@ -12,6 +12,7 @@ from rclpy.duration import Duration
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 from simxr_sensors.core.bag import QosSpec
+from simxr_sensors.core.bag.qos import policy_name
 from simxr_sensors.errors import MessageTypeError
 
 #: Durations at or above this many ns are infinite in ROS (2**63-1 or 2**31-1 s).
@@ -59,15 +60,12 @@ def _finite_ns(duration: Any) -> int:
 
 def qos_from_rclpy(profile: QoSProfile) -> QosSpec:
     """Copy an rclpy profile (e.g. a publisher's, from the graph) into a QosSpec."""
-    def name(policy: Any, default: str) -> str:
-        value = getattr(policy, 'name', '').lower()
-        return default if value in ('', 'unknown', 'system_default') else value
     return QosSpec(
-        reliability=name(profile.reliability, 'reliable'),
-        durability=name(profile.durability, 'volatile'),
-        history=name(profile.history, 'keep_last'),
+        reliability=policy_name(profile.reliability, 'reliable'),
+        durability=policy_name(profile.durability, 'volatile'),
+        history=policy_name(profile.history, 'keep_last'),
         depth=int(profile.depth),
         deadline_ns=_finite_ns(profile.deadline),
         lifespan_ns=_finite_ns(profile.lifespan),
-        liveliness=name(profile.liveliness, 'automatic'),
+        liveliness=policy_name(profile.liveliness, 'automatic'),
         liveliness_lease_ns=_finite_ns(profile.liveliness_lease_duration))

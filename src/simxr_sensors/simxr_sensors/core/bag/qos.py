@@ -46,7 +46,8 @@ def _time(value_ns: int) -> QosTime:
     return QosTime(value_ns // 1_000_000_000, value_ns % 1_000_000_000)
 
 
-def _name(value: object, default: str) -> str:
+def policy_name(value: object, default: str) -> str:
+    """Return a QoS policy enum's name in lower case; unknown or system default: ``default``."""
     name = getattr(value, 'name', '').lower()
     return default if name in ('', 'unknown', 'system_default') else name
 
@@ -54,13 +55,13 @@ def _name(value: object, default: str) -> str:
 def from_rosbags(qos: Qos) -> QosSpec:
     """Convert a profile read by rosbags; unknown or system-default fields get ROS defaults."""
     return QosSpec(
-        reliability=_name(qos.reliability, 'reliable'),
-        durability=_name(qos.durability, 'volatile'),
-        history=_name(qos.history, 'keep_last'),
+        reliability=policy_name(qos.reliability, 'reliable'),
+        durability=policy_name(qos.durability, 'volatile'),
+        history=policy_name(qos.history, 'keep_last'),
         depth=int(qos.depth),
         deadline_ns=_time_ns(qos.deadline),
         lifespan_ns=_time_ns(qos.lifespan),
-        liveliness=_name(qos.liveliness, 'automatic'),
+        liveliness=policy_name(qos.liveliness, 'automatic'),
         liveliness_lease_ns=_time_ns(qos.liveliness_lease_duration),
     )
 
