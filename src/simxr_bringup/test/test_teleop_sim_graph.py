@@ -75,17 +75,21 @@ def test_the_imitator_avatar_stays_up_and_the_robot_tracks_without_flipping(
         tracked_from = len(probe.arrivals)
         wait_for(lambda: len(probe.states) and probe.states[-1][0] >= clip_frames + HELD_TICKS
                  or not graph.running, timeout=240, message='the clip played and held')
-        # What the clip and its hold produced: the graph loops the clip afterwards (its
-        # ticks restart at 0), which the wait for the bridge below may already see.
-        played = list(probe.states)
+        # What the clip and its hold produced, up to the first state past the hold: on a
+        # loaded machine this test's polling can lag the lockstep graph by seconds, and the
+        # states after the hold (the avatar holding on, or falling and reset to tick 0) are
+        # not what is judged.
+        played = _through_hold(probe.states, clip_frames + HELD_TICKS)
         seen = probe.bridge_updates
         wait_for(lambda: probe.bridge_updates > seen + 1, timeout=30,
                  message='the bridge diagnostics after the clip')
         final = probe.counters()
         assert graph.running, graph.exits
-    ticks = [s[0] for s in played]
-    assert ticks[-1] >= clip_frames + HELD_TICKS and not any(s[1] for s in played)
-    assert min(s[2] for s in played) > 1.2                # the head stays at standing height
+    assert played[-1][0] >= clip_frames + HELD_TICKS, played[-1]
+    fallen = [tick for tick, is_fallen, _ in played if is_fallen]
+    assert not fallen, f'the avatar was fallen at ticks {fallen[:5]}... of {len(played)}'
+    low_tick, _, low_head = min(played, key=lambda s: s[2])
+    assert low_head > 1.2, f'the head fell to {low_head:.2f} m at tick {low_tick}'
     # One ramp-in (activation, maybe after a start-up hold), then no hold and no ramp-in but
     # the deadman's own: on a loaded machine the avatar's states can pause longer than the
     # deadman timeout, or the bridge itself be starved (its stalled cycles), and holding then
@@ -109,6 +113,14 @@ def test_the_imitator_avatar_stays_up_and_the_robot_tracks_without_flipping(
     assert float(probe.bridge['key_point_error_mm_median']) < 60.0
     moved = max(max(q) - min(q) for q in zip(*probe.robot))
     assert moved > 0.3, moved                              # the robot raised its arms
+
+
+def _through_hold(states: list, last_tick: int) -> list:
+    """Return ``states`` up to the first one at ``last_tick`` or later (all if none is)."""
+    for index, (tick, _, _) in enumerate(states):
+        if tick >= last_tick:
+            return states[:index + 1]
+    return list(states)
 
 
 def _clip_frames() -> int:

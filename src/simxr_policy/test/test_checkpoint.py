@@ -42,6 +42,19 @@ def test_round_trip_with_optimizer_and_rng(tmp_path):
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith('.')] == []
 
 
+def test_update_meta_keeps_the_tensors_and_the_original(tmp_path):
+    src = ckpt.save(tmp_path / 'a.safetensors', _model(), {'teacher': 'old.safetensors', 'x': 1})
+    dst = ckpt.update_meta(src, {'teacher': 'new.safetensors'}, tmp_path / 'b.safetensors')
+    before, after = ckpt.load(src), ckpt.load(dst)
+    assert before.meta['teacher'] == 'old.safetensors'      # the original is untouched
+    assert after.meta['teacher'] == 'new.safetensors' and after.meta['x'] == 1
+    assert json.loads((tmp_path / 'b.json').read_text())['teacher'] == 'new.safetensors'
+    assert after.meta['tensor_sha256'] == before.meta['tensor_sha256']
+    assert all(torch.equal(before.tensors[k], after.tensors[k]) for k in before.tensors)
+    ckpt.update_meta(src, {'x': 2})                          # in place
+    assert ckpt.load(src).meta['x'] == 2
+
+
 def test_corrupt_files_are_refused(tmp_path):
     path = ckpt.save(tmp_path / 'a.safetensors', _model(), {})
     data = bytearray(path.read_bytes())

@@ -125,6 +125,21 @@ def save(path: str | Path, model: torch.nn.Module, meta: dict[str, Any],
         tensors.update(optimizer_tensors(optimizer))
     if torch_rng is not None:
         tensors['rng/torch'] = torch_rng.clone()
+    return _write(path, tensors, meta)
+
+
+def update_meta(src: str | Path, changes: dict[str, Any], dst: str | Path | None = None) -> Path:
+    """
+    Write ``src`` with ``changes`` merged into its metadata to ``dst`` (default: in place).
+
+    The tensors are the same bytes (their hash is checked on the way in and kept), so a
+    shipped checkpoint can be renamed, or told the new name of its teacher, without retraining.
+    """
+    state = load(src)
+    return _write(Path(dst or src), state.tensors, {**state.meta, **changes})
+
+
+def _write(path: Path, tensors: dict[str, torch.Tensor], meta: dict[str, Any]) -> Path:
     meta = dict(meta, tensor_sha256=_tensor_hash(tensors))
     header = {'format': FORMAT, 'code_version': CODE_VERSION, 'meta': json.dumps(meta)}
     atomic_write(path, st_save(tensors, metadata=header))
