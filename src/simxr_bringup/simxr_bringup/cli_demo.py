@@ -1,8 +1,8 @@
 """
 ``simxr demo``: the mission end to end, from a headset stream to a scored simulated avatar.
 
-1. Renders (once, cached in ``OUT/cache/<rig>/``) a headset bag of a short real clip
-   shipped with the package (``clips/``, Bandai val split, CC BY-NC 4.0) with the rig's
+1. Renders (once, cached in ``OUT/cache/<rig>/<clip>-<digest>/``) a headset bag of a short
+   real clip shipped with the package (``clips/``, Bandai val split, CC BY-NC 4.0) with the rig's
    cameras: monochrome fisheye views, the headset pose, the ground truth.
 2. Runs the ``<rig>_eval`` graph in lockstep: bag player -> headset ingestion -> the shipped
    student <-> sim node -> evaluation node (``--policy imitator`` or ``pd_baseline``, which
@@ -16,6 +16,7 @@ Ctrl-C stops the graph cleanly; the evaluation node still writes what it scored.
 """
 
 import argparse
+import hashlib
 import json
 from pathlib import Path
 import sys
@@ -32,9 +33,15 @@ OFFLINE = ('imitator', 'pd_baseline')
 
 
 def render_bag(clip: Path, rig: str, cache: Path) -> Path:
-    """Return the clip's headset bag for ``rig`` (rendered on first use, then cached)."""
+    """
+    Return the clip's headset bag for ``rig`` (rendered on first use, then cached).
+
+    The cache is keyed by the clip's bytes, so a clip that changed (a re-import, a new
+    release of the shipped clips) is rendered again instead of served stale.
+    """
     from simxr_data.core.dataset import DatasetConfig, generate
-    folder = cache / rig
+    digest = hashlib.sha256(clip.read_bytes()).hexdigest()[:12]
+    folder = cache / rig / f'{clip.stem}-{digest}'
     bag = folder / 'bags' / clip.stem
     if not bag.is_dir():
         print(f'demo: rendering the {rig} headset views of {clip.stem} (once; cached in '
