@@ -9,7 +9,7 @@
 seed: 2
 motions: ['@out/motions/bandai_stance/train.txt']
 val_motions: ['@out/motions/bandai_stance/val.txt']
-init_from: src/simxr_policy/checkpoints/imitator_bandai.safetensors
+init_from: src/simxr_policy/checkpoints/imitator_bandai_stage1.safetensors
 demos: ['out/demos/train']
 bc_pretrain_steps: 2000
 max_distance_start: 0.5     # termination curriculum: 0.5 m annealed to env.max_distance

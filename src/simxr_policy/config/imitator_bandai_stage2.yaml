@@ -7,7 +7,7 @@
 seed: 1
 motions: ['@out/motions/bandai/train.txt']
 val_motions: ['@out/motions/bandai/val.txt']
-init_from: src/simxr_policy/checkpoints/imitator_bandai.safetensors
+init_from: src/simxr_policy/checkpoints/imitator_bandai_stage1.safetensors
 max_distance_start: 0.5     # termination curriculum: 0.5 m annealed to env.max_distance
 curriculum_iterations: 1500
 critic_warmup_iterations: 20   # fit the fresh critic before the actor moves

@@ -9,7 +9,7 @@ from simxr_bringup.errors import BringupError
 #: The teleop graphs' default clip: the shipped imitator follows it to the end.
 DEFAULT_CLIP = 'dataset-2_raise-up-both-hands_elderly_022'
 #: The demo's default clip: a val clip (7.5 s) the shipped quest2 student keeps its head on
-#: to the end (it does on 11 of the 37 rendered val clips; the demo's --clip picks others).
+#: to the end (it does on 17 of the 37 rendered stance val clips; --clip picks others).
 DEMO_CLIP = 'dataset-2_wave-right-hand_elderly_011'
 _SOURCE_DIR = Path(__file__).resolve().parents[2] / 'clips'
 
